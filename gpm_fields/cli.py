@@ -23,6 +23,7 @@ GPM_FIELDS_DEBUG=1 for tracebacks):
 from __future__ import annotations
 
 import argparse
+import atexit
 import errno
 import math
 import os
@@ -520,5 +521,25 @@ def main(argv=None) -> int:
             return EXIT_INTERNAL
 
 
+def entry() -> None:
+    """The ``gpm-fields`` console script: :func:`main`, then a quick exit.
+
+    When ``main`` returns, every file is closed and every child process reaped; what is
+    left is the interpreter tearing down VTK's and matplotlib's modules, ~0.2 s of every
+    command for nothing. So the exit handlers (``atexit``) run, the streams are flushed,
+    and the process leaves without that teardown."""
+    code = main()
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+    except BrokenPipeError:
+        code = _broken_pipe()
+    except (OSError, ValueError):
+        pass
+    atexit._run_exitfuncs()
+    os._exit(code if isinstance(code, int) else EXIT_OK)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

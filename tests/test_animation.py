@@ -76,17 +76,51 @@ def test_workers_key_is_validated():
         gpm_fields.default_scene().updated({"render": {"workers": 0}})
 
 
+_SERIAL_AND_PARALLEL = """
+import sys
+from pathlib import Path
+import numpy as np
+import gpm_fields
+from gpm_fields.pipeline.context import Context
+from gpm_fields.pipeline.registry import run_effects
+from gpm_fields.viz import animation, render
+
+scene = gpm_fields.default_scene()
+ctx = Context(scene=scene, derived=gpm_fields.derive(scene), folder=None)
+run_effects(ctx, ["peak_pressure", "times"])
+out = Path(sys.argv[1])
+for label, workers in (("forked", 2), ("serial", 1), ("spawned", 2)):
+    if label == "spawned":  # a renderer left open here: its driver stays loaded
+        kept = render.FrameRenderer(ctx.derived, ctx.mesh, ctx.static["arrival_time"], ctx.static["peak_pressure"],
+                                    2.2, ctx.times, render.RenderOptions(width=64, height=64))
+        kept.render(0.1)
+    timings = {}
+    animation.render_frames(ctx.derived, ctx.mesh, ctx.static["arrival_time"], ctx.static["peak_pressure"], 2.2,
+                            ctx.times[::4], out / label, render.RenderOptions(width=240, height=136, movie="none"),
+                            timings=timings, workers=workers, caption="caption")
+    print(label, timings["start_method"], timings["workers"], len(timings["frame_seconds"]))
+"""
+
+
 @pytest.mark.slow
-def test_parallel_frames_are_the_serial_frames_bit_for_bit(tmp_path, field_context):
-    times = field_context.times[::4]
-    serial, t1 = _render(field_context, tmp_path / "one", 1, times, movie="none")
-    parallel, t2 = _render(field_context, tmp_path / "two", 2, times, movie="none")
-    assert t1["workers"] == 1 and t2["workers"] == 2 and len(t2["frame_seconds"]) == len(times)
-    assert (
-        [p.name for p in serial] == [p.name for p in parallel] == [animation.frame_name(i) for i in range(len(times))]
+def test_parallel_frames_are_the_serial_frames_bit_for_bit(tmp_path):
+    # In a fresh process: the first parallel render forks its workers (no OpenGL driver
+    # loaded yet); with a renderer open here (its driver loaded), the last one spawns them.
+    import subprocess
+
+    done = subprocess.run(
+        [sys.executable, "-c", _SERIAL_AND_PARALLEL, str(tmp_path)], capture_output=True, text=True, timeout=300
     )
-    for a, b in zip(serial, parallel):
-        np.testing.assert_array_equal(animation.read_png(a), animation.read_png(b))
+    assert done.returncode == 0, done.stderr
+    n = len(range(0, 21, 4))
+    assert done.stdout.split("\n")[:3] == [f"forked fork 2 {n}", f"serial none 1 {n}", f"spawned spawn 2 {n}"]
+    names = [animation.frame_name(i) for i in range(n)]
+    for label in ("forked", "serial", "spawned"):
+        assert sorted(p.name for p in (tmp_path / label / "frames").iterdir()) == names
+    for name in names:
+        serial = animation.read_png(tmp_path / "serial" / "frames" / name)
+        for label in ("forked", "spawned"):
+            np.testing.assert_array_equal(animation.read_png(tmp_path / label / "frames" / name), serial)
 
 
 @pytest.mark.slow

@@ -22,6 +22,7 @@ FIGURES = (
     "seconds_per_frame",
     "render_speedup",
     "render_memory_500_vs_20",
+    "default_run_seconds",
     "feed_vs_evaluate",
     "sweep_points_per_s",
     "sweep_speedup_2_workers",
@@ -91,7 +92,11 @@ def test_table_marks_misses_and_names_the_cores(quick_result):
 def test_render_figures_are_measured(quick_result):
     speedup = quick_result["figures"]["render_speedup"]
     assert speedup["value"] > 0, speedup["details"]
-    assert speedup["details"]["one_core_s"] > 0 and speedup["details"]["frames"] == 4
+    details = speedup["details"]
+    assert details["one_core_s"] > 0 and details["serial_s"] > 0 and details["frames"] == 4
+    assert details["start_method"] == (["fork"] if __import__("gpm_fields.child").child.can_fork() else ["spawn"])
+    run = quick_result["figures"]["default_run_seconds"]
+    assert run["value"] > 0 and run["details"]["repeats"] == 1 and run["target"] == 4.5
     memory = quick_result["figures"]["render_memory_500_vs_20"]
     assert memory["value"] > 0.5, memory["details"]
     assert set(memory["details"]["peak_mb"]) == {"10", "40"}

@@ -21,6 +21,7 @@ RANKS = {
     "units": 0,
     "registry": 0,
     "version": 0,
+    "child": 0,
     "physics": 1,
     "scene": 2,
     "model": 3,

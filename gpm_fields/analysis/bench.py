@@ -22,6 +22,11 @@ median of repeated runs; ``os.cpu_count()`` is recorded with them.
   kernels, or both numpy paths without numba; target ≤ 3);
 - ``seconds_per_frame``: the median time of one rendered frame at 1280×720 of the
   default scene (:func:`measure_seconds_per_frame`; unavailable without headless OpenGL).
+- ``render_speedup``: the default scene's 21 frames and movie at 1280×720 on one core over
+  on every core, each in a fresh process (:func:`measure_render_speedup`; target ≥ 1.6);
+  ``render_memory_500_vs_20``: peak memory of 500 frames over 20 (target ≤ 1.5);
+- ``default_run_seconds``: ``gpm-fields run`` of the default scene, start to exit, in a new
+  process (:func:`measure_default_run`; target ≤ 4.5 s on 2 cores);
 - ``sweep_points_per_s`` (a scalars-only sweep of 10⁵ points) and
   ``sweep_speedup_2_workers`` (a meshing, exporting sweep on 2 workers over 1; target
   ≥ 1.6), from :func:`gpm_fields.sweep.bench.measure_sweep`.
@@ -58,6 +63,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "mesh_2d_nodes_per_s": (">=", 2e5 / 3.0),
     "feed_vs_evaluate": ("<=", 3.0),
     "sweep_speedup_2_workers": (">=", 1.6),
+    "default_run_seconds": ("<=", 4.5),
 }
 
 
@@ -355,47 +361,130 @@ def measure_render(quick: bool = False) -> dict[str, Any]:
     return {"available": True, "seconds_per_frame": float(result["median_frame_s"]), "details": result}
 
 
+_RENDER_RUN_CODE = """
+import json, os, sys, tempfile, time
+from pathlib import Path
+cores = os.environ.pop("GPM_FIELDS_BENCH_ONE_CORE", None)
+if cores is not None:  # before anything starts a thread: what follows inherits one CPU
+    os.sched_setaffinity(0, {int(cores)})
+from gpm_fields.model import derive
+from gpm_fields.pipeline.context import Context
+from gpm_fields.pipeline.registry import run_effects
+from gpm_fields.scene import default_scene
+from gpm_fields.viz import animation, render
+from gpm_fields.viz.headless import select_headless_backend
+
+frames, width, height, workers = (int(v) for v in sys.argv[1:5])
+scene = default_scene()
+ctx = Context(scene=scene, derived=derive(scene), folder=None)
+run_effects(ctx, ["peak_pressure", "times"])
+select_headless_backend()
+import pyvista.plotting  # imported before timing, as the run has by the time it renders
+times = ctx.times if frames <= 0 else ctx.times[:frames]
+timings = {}
+with tempfile.TemporaryDirectory() as folder:
+    start = time.perf_counter()
+    animation.render_frames(ctx.derived, ctx.mesh, ctx.static["arrival_time"], ctx.static["peak_pressure"],
+                            scene.target.thickness, times, folder, render.RenderOptions(width=width, height=height),
+                            timings, workers=workers or None)
+    seconds = time.perf_counter() - start
+print(json.dumps({"seconds": seconds, "workers": timings["workers"], "start_method": timings["start_method"]}))
+"""
+
+
+def _render_in_fresh_process(frames: int, width: int, height: int, workers: int, one_core: bool) -> dict[str, Any]:
+    """One render of the default scene's frames and movie in a new Python process, timed
+    there from the first frame to the closed movie (VTK already imported). ``one_core``:
+    that process (and all it starts: llvmpipe's threads, ffmpeg) confined to one CPU with
+    ``LP_NUM_THREADS=1``; ``workers`` 0: the default (every core)."""
+    import subprocess
+    import sys
+
+    env = dict(os.environ)
+    if one_core:
+        env["GPM_FIELDS_BENCH_ONE_CORE"] = str(min(os.sched_getaffinity(0)))
+        env["LP_NUM_THREADS"] = "1"
+    done = subprocess.run(
+        [sys.executable, "-c", _RENDER_RUN_CODE, str(frames), str(width), str(height), str(workers)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=False,
+    )
+    if done.returncode != 0:
+        raise RuntimeError(f"render bench process failed ({done.returncode}): {done.stderr.strip()[-400:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 def measure_render_speedup(
-    frames: int | None = None, width: int = 1280, height: int = 720, repeats: int = 2
+    frames: int | None = None, width: int = 1280, height: int = 720, repeats: int = 3
 ) -> dict[str, Any]:
     """``render_speedup``: the render effect's frames and movie of the default scene (its 21
-    output times at 1280×720) on one core over the same on every core
-    (:func:`gpm_fields.viz.animation.render_frames` with ``workers`` 1 and
-    :func:`~gpm_fields.viz.animation.default_workers`), medians of ``repeats`` each,
-    alternating. The helpers start cold each time, as in a run; this process is warmed up
-    first (pyvista imported, one frame rendered) so the serial time does not carry it."""
-    from ..model import derive
-    from ..pipeline.context import Context
-    from ..pipeline.registry import run_effects
-    from ..scene import default_scene
-    from ..viz import animation, render
+    output times at 1280×720, :func:`gpm_fields.viz.animation.render_frames`) on one core
+    over the same on every core (the default workers), medians of ``repeats`` each,
+    alternating, each in a fresh process as in a run (VTK imported, nothing rendered yet).
 
-    scene = default_scene()
-    ctx = Context(scene=scene, derived=derive(scene), folder=None)
-    run_effects(ctx, ["peak_pressure", "times"])
-    times = ctx.times if frames is None else ctx.times[:frames]
-    options = render.RenderOptions(width=width, height=height)
-    cores = animation.default_workers()
-    args = (ctx.derived, ctx.mesh, ctx.static["arrival_time"], ctx.static["peak_pressure"], scene.target.thickness)
-    seconds: dict[int, list[float]] = {1: [], cores: []}
-    with tempfile.TemporaryDirectory() as folder:
-        animation.render_frames(*args, times[:1], Path(folder) / "warm", options, workers=1)
-        for _ in range(repeats):
-            for workers in seconds:
-                start = time.perf_counter()
-                animation.render_frames(*args, times, Path(folder) / f"w{workers}", options, workers=workers)
-                seconds[workers].append(time.perf_counter() - start)
-    one, many = statistics.median(seconds[1]), statistics.median(seconds[cores])
+    One core: the process confined to one CPU (``sched_setaffinity``, inherited by llvmpipe's
+    threads and ffmpeg) with ``LP_NUM_THREADS=1``, one worker. Also ``serial_s``: one worker
+    unconfined, where llvmpipe alone already spreads a frame over the cores, and
+    ``speedup_over_serial`` (serial_s over all_cores_s)."""
+    cores = len(os.sched_getaffinity(0))
+    frames = 0 if frames is None else int(frames)
+    runs = {"one_core": [], "serial": [], "all_cores": []}
+    methods = set()
+    for _ in range(repeats):
+        for label in runs:
+            result = _render_in_fresh_process(
+                frames, width, height, 1 if label != "all_cores" else 0, one_core=label == "one_core"
+            )
+            runs[label].append(result["seconds"])
+            if label == "all_cores":
+                methods.add(result["start_method"])
+    one, serial, many = (statistics.median(runs[k]) for k in ("one_core", "serial", "all_cores"))
     return {
         "render_speedup": one / many,
         "one_core_s": one,
+        "serial_s": serial,
         "all_cores_s": many,
+        "speedup_over_serial": serial / many,
         "cores": cores,
-        "frames": len(times),
+        "start_method": sorted(methods),
+        "frames": frames or 21,
         "width": width,
         "height": height,
         "repeats": repeats,
-        "seconds": {str(k): v for k, v in seconds.items()},
+        "seconds": runs,
+    }
+
+
+def measure_default_run(repeats: int = 5) -> dict[str, Any]:
+    """``default_run_seconds``: wall time of ``gpm-fields run`` on the built-in default scene
+    (a new process each time, into a fresh folder: mesh cache warm, everything else
+    computed), median of ``repeats``; from the command's start to its exit."""
+    import shutil
+    import subprocess
+    import sys
+
+    seconds = []
+    with tempfile.TemporaryDirectory() as folder:
+        for i in range(repeats):
+            target = Path(folder) / f"run{i}"
+            start = time.perf_counter()
+            done = subprocess.run(
+                [sys.executable, "-c", "from gpm_fields.cli import entry; entry()", "run", "-q", "-o", str(target)],
+                capture_output=True,
+                text=True,
+                check=False,
+            )
+            seconds.append(time.perf_counter() - start)
+            if done.returncode != 0:
+                raise RuntimeError(f"gpm-fields run failed ({done.returncode}): {done.stderr.strip()[-400:]}")
+            shutil.rmtree(target)
+    return {
+        "default_run_seconds": statistics.median(seconds),
+        "seconds": seconds,
+        "repeats": repeats,
+        "cores": len(os.sched_getaffinity(0)),
     }
 
 
@@ -511,6 +600,9 @@ def run_bench(quick: bool = False, progress: Callable[[str], None] | None = None
     figures["render_memory_500_vs_20"] = _figure(
         "render_memory_500_vs_20", memory.get("render_memory_500_vs_20"), memory
     )
+    say("the default run, wall time …")
+    run = measure_default_run(repeats=1 if quick else 5)
+    figures["default_run_seconds"] = _figure("default_run_seconds", run["default_run_seconds"], run)
     say("feed vs evaluate …")
     fe = measure_feed(n=20_000 if quick else 1_000_000, repeats=3 if quick else 7)
     figures["feed_vs_evaluate"] = _figure("feed_vs_evaluate", fe["feed_vs_evaluate"], fe)
@@ -554,6 +646,8 @@ MISS_MEANS: dict[str, str] = {
     "re-pay most of the meshing time",
     "render_speedup": "rendering frames does not gain from the extra cores: runs with the render effect "
     "take longer (frames are unaffected)",
+    "default_run_seconds": "the default run takes longer than it should (on a machine with fewer than "
+    "2 cores, or a loaded one, the target does not apply)",
     "render_memory_500_vs_20": "a render's memory grows with the number of frames: long or large movies may "
     "run out of memory",
 }

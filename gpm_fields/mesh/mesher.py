@@ -13,11 +13,9 @@ meshing parameters.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import numbers
 import os
 import signal
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -26,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ..child import Child, ChildDied, can_fork
 from ..errors import GpmError, InputError
 from .cache import (
     CACHE_FORMAT_VERSION,
@@ -704,99 +703,29 @@ def _coarse_size(params: dict[str, Any]) -> float:
 def _mesh_unit_sphere(params: dict[str, Any], report: ProgressCallback, *, verbose: bool) -> Mesh:
     """The unit-radius mesh from gmsh, in a child process where ``fork`` exists
     (Ctrl-C and other signals then stay with Python: gmsh's C code cannot delay
-    or swallow them), else in this process."""
-    if _can_fork():
-        return _mesh_in_child(params, report, verbose=verbose)
-    return _mesh_with_gmsh(params, report, verbose=verbose)
+    or swallow them), else in this process. If anything interrupts the wait
+    (KeyboardInterrupt, or the exception a SIGTERM/SIGHUP handler raises), the
+    child is killed and the exception propagates; the caller's handlers are left
+    as they are."""
+    if not can_fork():
+        return _mesh_with_gmsh(params, report, verbose=verbose)
+    with Child(_mesh_in_child, params, verbose, name="gpm-fields-gmsh", on_message=lambda m: report(*m)) as child:
+        try:
+            return child.result()
+        except ChildDied as died:
+            raise GpmError(
+                f"gmsh's meshing process ended without a mesh (exit code {died.exitcode}); "
+                "run with verbose=True to see gmsh's log"
+            ) from None
 
 
-def _can_fork() -> bool:
-    # macOS's system libraries are not fork-safe; Windows has no fork; a daemonic
-    # process (a multiprocessing.Pool worker) may not start children.
-    return (
-        sys.platform.startswith("linux")
-        and "fork" in multiprocessing.get_all_start_methods()
-        and not multiprocessing.current_process().daemon
-    )
-
-
-def _mesh_in_child(params: dict[str, Any], report: ProgressCallback, *, verbose: bool) -> Mesh:
-    """Mesh in a forked child that sends progress and then the unit mesh (or its
-    exception) through a pipe. If anything interrupts the wait (KeyboardInterrupt,
-    or the exception a SIGTERM/SIGHUP handler raises), the child is killed and the
-    exception propagates; the caller's handlers are left as they are."""
-    context = multiprocessing.get_context("fork")
-    receiver, sender = context.Pipe(duplex=False)
-    process = context.Process(target=_child_main, args=(sender, params, verbose), daemon=True, name="gpm-fields-gmsh")
-    process.start()
-    sender.close()
-    try:
-        while True:
-            try:
-                message = receiver.recv()
-            except EOFError:
-                process.join()
-                raise GpmError(
-                    f"gmsh's meshing process ended without a mesh (exit code {process.exitcode}); "
-                    "run with verbose=True to see gmsh's log"
-                ) from None
-            if message[0] == "progress":
-                report(message[1], message[2])
-            elif message[0] == "mesh":
-                return message[1]
-            else:
-                raise message[1]
-    finally:
-        receiver.close()
-        if process.is_alive():
-            process.kill()
-        process.join()
-
-
-def _child_main(sender: Any, params: dict[str, Any], verbose: bool) -> None:
-    """The meshing child: default actions for SIGTERM and SIGHUP (the parent may
-    have handlers that raise only once Python runs again), SIGINT ignored (the
-    parent handles Ctrl-C and kills this process)."""
+def _mesh_in_child(send: Callable[[Any], None], params: dict[str, Any], verbose: bool) -> Mesh:
+    """The meshing child (:class:`gpm_fields.child.Child`): progress goes to the parent."""
     global _GMSH_LOCK
     _GMSH_LOCK = threading.RLock()  # a fork copies locks held by other threads
-    _die_with_parent()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    for name in ("SIGTERM", "SIGHUP"):
-        if hasattr(signal, name):
-            signal.signal(getattr(signal, name), signal.SIG_DFL)
-    try:
-        mesh = _mesh_with_gmsh(
-            params,
-            lambda stage, fraction: sender.send(("progress", stage, fraction)),
-            verbose=verbose,
-            interruptible=False,
-        )
-        sender.send(("mesh", mesh))
-    except BaseException as error:  # noqa: BLE001 - everything goes back to the parent
-        try:
-            sender.send(("error", error))
-        except Exception:  # an exception that does not pickle
-            sender.send(("error", GpmError(f"gmsh meshing failed: {type(error).__name__}: {error}")))
-    finally:
-        sender.close()
-        # Leave without multiprocessing's exit path: it flushes sys.stdout/stderr, whose
-        # locks another thread of the parent may have held at the fork.
-        os._exit(0)
-
-
-def _die_with_parent() -> None:
-    """Ask Linux to kill this process when its parent dies (prctl PR_SET_PDEATHSIG),
-    so that a parent killed outright (SIGKILL, or SIGTERM without a handler) leaves
-    no gmsh behind."""
-    parent = os.getppid()
-    try:
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:  # the parent died before the request
-        os._exit(1)
+    return _mesh_with_gmsh(
+        params, lambda stage, fraction: send((stage, fraction)), verbose=verbose, interruptible=False
+    )
 
 
 def _mesh_with_gmsh(

@@ -33,7 +33,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import roots_jacobi
 
 from ..errors import InputError
 
@@ -174,6 +173,8 @@ def shape_gradients(name: str, xi) -> np.ndarray:
 def _gauss_jacobi_01(n: int, alpha: float) -> tuple[np.ndarray, np.ndarray]:
     """n-point Gauss–Jacobi rule on [0, 1] for the weight (1 − v)^alpha: exact for
     polynomials of degree ≤ 2n − 1 times the weight."""
+    from scipy.special import roots_jacobi  # here: scipy.special takes ~0.2 s to import
+
     x, w = roots_jacobi(n, alpha, 0.0)
     return 0.5 * (x + 1.0), w / 2.0 ** (alpha + 1.0)
 

@@ -18,6 +18,8 @@ what it declared. Units: mm, µs, km/s, GPa.
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import importlib
 import pkgutil
 import time
@@ -27,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ..child import Child, ChildDied, can_fork
 from ..registry import EFFECTS
 from .context import Context
 
@@ -70,7 +73,11 @@ class Effect:
     needs them too) itself, so a run checks the scene gives them before any work. An effect
     that only needs, say, ``peak_pressure`` gets that check through its prerequisite;
     ``material_keys``: data it needs of the projectile's material beyond (ρ0, C0, S), e.g.
-    ``("gruneisen", "cv")``, checked by :func:`check_material_data` before any work.
+    ``("gruneisen", "cv")``, checked by :func:`check_material_data` before any work;
+    ``concurrent``: it writes files only (no arrays, nothing another effect reads), so a run
+    with a folder starts it in a forked child as soon as what it needs is done and goes on
+    with the other effects meanwhile (where fork is unavailable it runs in turn); what it
+    adds to the context's ``files``, ``info`` and ``summary`` comes back when the run ends.
     A purely declarative effect (per-time arrays only) may have ``run = None``.
     """
 
@@ -87,6 +94,11 @@ class Effect:
     needs_pressures: bool = False
     needs_speed: bool = False
     material_keys: tuple[str, ...] = ()
+    concurrent: bool = False
+
+    def __post_init__(self):
+        if self.concurrent and self.arrays:
+            raise ValueError(f"effect {self.name!r}: a concurrent effect writes files only, not point arrays")
 
 
 #: Internal steps (not selectable in a scene): ``mesh``, ``nodes``, ``times``.
@@ -169,17 +181,77 @@ def run_effects(ctx: Context, requested, done=()) -> list[str]:
 
     After each effect, its declared static arrays must be in ``ctx.static`` (one value
     per node, the declared dtype); its per-time arrays are installed from their
-    declarations, and every unit is recorded in ``ctx.units``.
+    declarations, and every unit is recorded in ``ctx.units``. Concurrent effects
+    (:attr:`Effect.concurrent`) run in forked children beside the others when the run
+    has a folder; this returns once they have finished too (on an error or Ctrl-C they
+    are killed first).
     """
     ran = resolve(requested, done)
-    for name in ran:
-        effect = lookup(name)
-        start = time.perf_counter()
-        if effect.run is not None:
-            effect.run(ctx)
-        _install_declared(ctx, effect)
-        ctx.timings[name] = time.perf_counter() - start
+    beside = _may_run_beside(ctx, ran)
+    with contextlib.ExitStack() as stack:
+        children: dict[str, Child] = {}
+        for name in _concurrent_first(ran, beside, done):
+            effect = lookup(name)
+            if name in beside:
+                children[name] = stack.enter_context(Child(_run_beside, ctx, effect, name=f"effect {name!r}"))
+                continue
+            start = time.perf_counter()
+            if effect.run is not None:
+                effect.run(ctx)
+            _install_declared(ctx, effect)
+            ctx.timings[name] = time.perf_counter() - start
+        for name, child in children.items():
+            _merge_beside(ctx, name, child)
     return ran
+
+
+def _may_run_beside(ctx: Context, ran: list[str]) -> set[str]:
+    """The concurrent effects of ``ran`` that run in a child: none without a folder or
+    without fork, and none that a later effect needs."""
+    if ctx.folder is None or not can_fork():
+        return set()
+    needed = {need for name in ran for need in lookup(name).needs}
+    return {name for name in ran if lookup(name).concurrent and name not in needed}
+
+
+def _concurrent_first(ran: list[str], beside: set[str], done) -> list[str]:
+    """``ran`` with each effect that runs beside moved to just after what it needs, so it
+    starts as early as it can."""
+    waiting = [name for name in ran if name in beside]
+    order: list[str] = []
+
+    def start_ready() -> None:
+        for name in list(waiting):
+            if all(need in order or need in done for need in lookup(name).needs):
+                waiting.remove(name)
+                order.append(name)
+
+    start_ready()
+    for name in ran:
+        if name not in beside:
+            order.append(name)
+            start_ready()
+    return order
+
+
+def _run_beside(send, ctx: Context, effect: Effect) -> dict[str, Any]:
+    """In the child: the effect on a copy of the context, quiet (two tasks would fight over
+    one progress line); what it added to ``files``, ``info`` and ``summary``, and its time."""
+    own = dataclasses.replace(ctx, files=[], info={}, summary={}, timings={}, progress=None)
+    start = time.perf_counter()
+    effect.run(own)
+    return {"files": own.files, "info": own.info, "summary": own.summary, "seconds": time.perf_counter() - start}
+
+
+def _merge_beside(ctx: Context, name: str, child: Child) -> None:
+    try:
+        outcome = child.result()
+    except ChildDied as died:
+        raise RuntimeError(f"effect {name!r}: its process ended without a result (exit code {died.exitcode})") from None
+    ctx.files.extend(outcome["files"])
+    ctx.info.update(outcome["info"])
+    ctx.summary.update(outcome["summary"])
+    ctx.timings[name] = outcome["seconds"]
 
 
 def _install_declared(ctx: Context, effect: Effect) -> None:

@@ -1,17 +1,20 @@
 """The frames of a run, rendered on the machine's cores, and the movie assembled from them.
 
-:func:`render_frames` renders one PNG per output time into ``frames/`` — in this process
-and in ``workers − 1`` helper processes started with multiprocessing's ``spawn`` (VTK's
-OpenGL contexts and ``fork`` do not mix), each with its own
-:class:`~gpm_fields.viz.render.FrameRenderer`, taking the next frame not yet taken until
-none is left, so a slow worker never holds the others up. The helpers are started first:
-their imports and OpenGL set-up overlap the frames this process renders meanwhile. Every
-worker renders the same scene with the same code at the same size, so a frame is the
-same bit for bit whoever renders it.
+:func:`render_frames` renders one PNG per output time into ``frames/`` on ``workers``
+processes, each with its own :class:`~gpm_fields.viz.render.FrameRenderer`, each taking
+the next frame not yet taken until none is left, so a slow worker never holds the others
+up. Where it is safe (Linux, and no OpenGL driver loaded in this process yet: a child
+forked after that would inherit llvmpipe's state without its threads) the workers are
+forked children — they start at once with VTK already imported, and this process only
+assembles the movie, so it never opens a context and can fork again next time. Else this
+process renders too, beside ``workers − 1`` helpers started with ``spawn``. Each worker's
+llvmpipe uses the cores over the workers (``LP_NUM_THREADS``, unless set), so workers do
+not fight over cores. Every worker renders the same scene with the same code at the same
+size, so a frame is the same bit for bit whoever renders it.
 
 Nothing keeps the frames in memory: each is written as a PNG when rendered, and fed to
 the movie in order while the rendering goes on — this process's own frames as it renders
-them, the helpers' from their PNGs once complete — ``front.mp4`` through imageio-ffmpeg's
+them, the workers' from their PNGs once complete — ``front.mp4`` through imageio-ffmpeg's
 writer (frames piped one by one to an ffmpeg process, which encodes meanwhile), or
 ``front.gif`` (when ffmpeg is missing or the scene asks for it) by :class:`GifWriter`,
 which writes each frame as it comes. Peak memory does not grow with the number of frames.
@@ -33,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..child import Child, ChildDied, can_fork
+from .headless import opengl_started, select_headless_backend
 from .render import FrameRenderer, RenderOptions
 from .render import caption as scene_caption
 
@@ -239,9 +244,10 @@ def _take(counter, total: int) -> int | None:
     return index
 
 
-def _render_share(job: dict, counter, progress=None, movie: _InOrder | None = None) -> dict[int, float]:
+def _render_share(job: dict, counter, progress=None, movie: _InOrder | None = None, finished=None) -> dict[int, float]:
     """Render frames taken from ``counter`` until none is left; {index: seconds}. Each PNG is
-    written under a temporary name and renamed, so a PNG under its own name is complete."""
+    written under a temporary name and renamed, so a PNG under its own name is complete;
+    ``finished`` (a shared counter, or None) counts the frames written."""
     renderer = FrameRenderer(**job["renderer"])
     times, frames_dir = job["times"], Path(job["frames_dir"])
     seconds: dict[int, float] = {}
@@ -254,6 +260,9 @@ def _render_share(job: dict, counter, progress=None, movie: _InOrder | None = No
             write_png(partial, image)
             os.replace(partial, path)
             seconds[index] = time.perf_counter() - start
+            if finished is not None:
+                with finished.get_lock():
+                    finished.value += 1
             if movie is not None:
                 movie.offer(index, image)
             del image
@@ -261,6 +270,45 @@ def _render_share(job: dict, counter, progress=None, movie: _InOrder | None = No
                 progress(min(counter.value, len(times)) / len(times))
     finally:
         renderer.close()
+    return seconds
+
+
+def _forked_share(send, job: dict, counter, finished, threads: int) -> dict[int, float]:
+    """A forked frame worker (:class:`gpm_fields.child.Child`). ``threads``: the cores
+    llvmpipe may use in this worker (unless ``LP_NUM_THREADS`` says otherwise): the
+    cores over the workers, so the workers do not fight over them."""
+    os.environ.setdefault("LP_NUM_THREADS", str(threads))
+    return _render_share(job, counter, finished=finished)
+
+
+def _render_forked(job: dict, workers: int, progress, movie: _InOrder) -> dict[int, float]:
+    """``workers`` forked children render the frames; this process feeds the movie the
+    frames in order as they are written, and reports progress. It opens no OpenGL
+    context itself, so the next render in this process can fork again."""
+    select_headless_backend()
+    import pyvista.plotting  # noqa: F401 - once here, not in every worker: they fork with it
+
+    context = multiprocessing.get_context("fork")
+    counter, finished = context.Value("l", 0), context.Value("l", 0)
+    n = len(job["times"])
+    threads = max(1, default_workers() // workers)
+    seconds: dict[int, float] = {}
+    with contextlib.ExitStack() as stack:
+        pending = [
+            stack.enter_context(Child(_forked_share, job, counter, finished, threads, name="gpm-fields frame worker"))
+            for _ in range(workers)
+        ]
+        while pending:
+            pending[0].done(timeout=0.02)
+            for child in [c for c in pending if c.done(timeout=0.0)]:
+                pending.remove(child)
+                try:
+                    seconds.update(child.result())
+                except ChildDied as died:
+                    raise RuntimeError(f"render: a frame worker died (exit code {died.exitcode})") from None
+            movie.offer(-1)  # encode what the workers have finished meanwhile
+            if progress is not None:
+                progress(min(finished.value, n) / max(n, 1))
     return seconds
 
 
@@ -291,7 +339,8 @@ def _main_module_hidden():
             setattr(main, name, value)
 
 
-def _render_parallel(job: dict, workers: int, progress, movie: _InOrder) -> dict[int, float]:
+def _render_spawned(job: dict, workers: int, progress, movie: _InOrder) -> dict[int, float]:
+    """This process and ``workers - 1`` spawned helpers render the frames."""
     context = multiprocessing.get_context("spawn")
     counter = context.Value("l", 0)
     results = context.Queue()
@@ -324,6 +373,16 @@ def _render_parallel(job: dict, workers: int, progress, movie: _InOrder) -> dict
     return seconds
 
 
+def start_method(workers: int) -> str:
+    """How :func:`render_frames` starts ``workers`` frame workers here: "none" (one worker:
+    this process renders), "fork" (Linux, no OpenGL driver loaded in this process yet: every
+    worker a forked child, this process only assembles the movie) or "spawn" (this process
+    and ``workers - 1`` spawned helpers)."""
+    if workers <= 1:
+        return "none"
+    return "fork" if can_fork() and not opengl_started() else "spawn"
+
+
 def render_frames(
     derived,
     mesh,
@@ -346,11 +405,14 @@ def render_frames(
         as for :class:`~gpm_fields.viz.render.FrameRenderer` (µs, mm, GPa).
     folder : the run's folder.
     timings : if given, receives ``frame_seconds`` (s per frame, in frame order),
-        ``movie_seconds`` and ``workers`` (processes that rendered).
+        ``movie_seconds``, ``workers`` (processes that rendered) and ``start_method``
+        (:func:`start_method`).
     progress : called with the fraction of frames done, in [0, 1].
     options : the render settings; None for the defaults.
     workers : processes rendering frames (default :func:`default_workers`, never more than
-        the frames); 1 renders here only.
+        the frames); 1 renders here only. Several are forked children where that is safe
+        (then this process opens no OpenGL context and only assembles the movie), else
+        this process and spawned helpers (:func:`start_method`).
 
     Returns the written paths (frames in order, then the movie).
     """
@@ -361,6 +423,7 @@ def render_frames(
     times = np.asarray(times, dtype=float)
     n = len(times)
     workers = max(1, min(int(workers or default_workers()), n or 1))
+    method = start_method(workers)
     job = {
         "renderer": {
             "derived": derived,
@@ -378,11 +441,11 @@ def render_frames(
     sink = MovieSink(folder, options)
     feeder = _InOrder(sink, frames_dir, n)
     try:
-        if workers == 1:
+        if method == "none":
             counter = multiprocessing.get_context("spawn").Value("l", 0)
             seconds = _render_share(job, counter, progress, feeder)
         else:
-            seconds = _render_parallel(job, workers, progress, feeder)
+            seconds = (_render_forked if method == "fork" else _render_spawned)(job, workers, progress, feeder)
         written = [frames_dir / frame_name(i) for i in range(n)]
         missing = [p.name for p in written if not p.exists()]
         if missing:
@@ -395,6 +458,7 @@ def render_frames(
         timings["frame_seconds"] = [seconds[i] for i in range(n)]
         timings["movie_seconds"] = time.perf_counter() - start
         timings["workers"] = workers
+        timings["start_method"] = method
     return written + ([movie] if movie else [])
 
 
@@ -427,5 +491,6 @@ def render_effect(ctx) -> None:
         "median_frame_seconds": float(np.median(seconds)),
         "movie_seconds": timings["movie_seconds"],
         "workers": timings["workers"],
+        "start_method": timings["start_method"],
         "backend": os.environ.get("VTK_DEFAULT_OPENGL_WINDOW", "default"),
     }

@@ -34,6 +34,22 @@ def osmesa_available() -> bool:
     return _loads("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so")
 
 
+#: Parts of the file names of OpenGL drivers (Mesa's DRI/gallium and OSMesa, NVIDIA's).
+_DRIVER_NAMES = ("_dri.so", "libgallium", "libOSMesa", "libnvidia-glcore", "libnvidia-eglcore", "libGLX_nvidia")
+
+
+def opengl_started() -> bool:
+    """True when this process has loaded an OpenGL driver, i.e. has rendered (Linux: read off
+    ``/proc/self/maps``; True when that cannot be read). A driver is loaded with the first
+    context, not by importing VTK; a process forked after that inherits the driver's state
+    without its threads (llvmpipe's rasterisers), so frame workers are then spawned instead."""
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as maps:
+            return any(name in line for line in maps for name in _DRIVER_NAMES)
+    except OSError:
+        return True
+
+
 def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 

@@ -20,4 +20,5 @@ EFFECT = Effect(
     order=70,
     needs_pressures=True,
     needs_speed=True,
+    concurrent=True,  # six matplotlib figures (~1 s) beside the render
 )
