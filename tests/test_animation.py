@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import gpm_fields
-from gpm_fields.viz import animation, render
+from gpm_fields.viz import animation, images, render
 
 
 @pytest.fixture(scope="module")
@@ -40,28 +40,6 @@ def _render(ctx, folder, workers, times, **options):
     return paths, timings
 
 
-def test_gif_writer_streams_frames_that_read_back(tmp_path):
-    import imageio.v3 as iio
-
-    rng = np.random.default_rng(1)
-    frames = [np.zeros((30, 40, 3), np.uint8) + np.uint8(i * 40) for i in range(5)]
-    frames[2][5:10, 5:20] = rng.integers(0, 255, (5, 15, 3), dtype=np.uint8)
-    animation.write_gif(tmp_path / "a.gif", iter(frames), fps=5)
-    back = iio.imread(tmp_path / "a.gif", index=None)
-    assert back.shape[:3] == (5, 30, 40)
-    for got, want in zip(back, frames):
-        assert np.abs(got[..., :3].astype(int) - want).mean() < 3  # 256 colours per frame
-    meta = iio.immeta(tmp_path / "a.gif")
-    assert meta.get("loop") == 0 and meta.get("duration") == 200
-
-
-def test_gif_writer_refuses_frames_of_another_size(tmp_path):
-    with animation.GifWriter(tmp_path / "b.gif", 100) as writer:
-        writer.append(np.zeros((8, 8, 3), np.uint8))
-        with pytest.raises(ValueError, match="frame 9×8 px"):
-            writer.append(np.zeros((8, 9, 3), np.uint8))
-
-
 def test_default_workers_is_the_usable_cores():
     assert 1 <= animation.default_workers() <= (__import__("os").cpu_count() or 1)
 
@@ -83,7 +61,7 @@ import numpy as np
 import gpm_fields
 from gpm_fields.pipeline.context import Context
 from gpm_fields.pipeline.registry import run_effects
-from gpm_fields.viz import animation, render
+from gpm_fields.viz import animation, images, render
 
 scene = gpm_fields.default_scene()
 ctx = Context(scene=scene, derived=gpm_fields.derive(scene), folder=None)
@@ -118,9 +96,9 @@ def test_parallel_frames_are_the_serial_frames_bit_for_bit(tmp_path):
     for label in ("forked", "serial", "spawned"):
         assert sorted(p.name for p in (tmp_path / label / "frames").iterdir()) == names
     for name in names:
-        serial = animation.read_png(tmp_path / "serial" / "frames" / name)
+        serial = images.read_png(tmp_path / "serial" / "frames" / name)
         for label in ("forked", "spawned"):
-            np.testing.assert_array_equal(animation.read_png(tmp_path / label / "frames" / name), serial)
+            np.testing.assert_array_equal(images.read_png(tmp_path / label / "frames" / name), serial)
 
 
 @pytest.mark.slow
@@ -155,7 +133,7 @@ def test_movie_is_assembled_from_the_frames_in_order(tmp_path, field_context):
     video = iio.imread(paths[-1], index=None)
     assert video.shape[0] == len(times)
     for frame, png in zip(video, paths[:-1]):
-        assert np.abs(frame[..., :3].astype(int) - animation.read_png(png)).mean() < 4
+        assert np.abs(frame[..., :3].astype(int) - images.read_png(png)).mean() < 4
 
 
 @pytest.mark.slow

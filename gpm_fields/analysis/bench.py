@@ -302,7 +302,7 @@ def measure_seconds_per_frame(
     from ..pipeline.context import Context
     from ..pipeline.registry import run_effects
     from ..scene import default_scene
-    from ..viz import animation, render
+    from ..viz import animation, images, render
 
     scene = scene or default_scene()
     ctx = Context(scene=scene, derived=derive(scene), folder=None)
@@ -326,13 +326,13 @@ def measure_seconds_per_frame(
             for index, t in enumerate(times):
                 start = time.perf_counter()
                 image = renderer.render(float(t))
-                animation.write_png(Path(folder) / animation.frame_name(index), image)
+                images.write_png(Path(folder) / animation.frame_name(index), image)
                 seconds.append(time.perf_counter() - start)
         finally:
             renderer.close()
         start = time.perf_counter()
         animation.write_movie(
-            Path(folder), (animation.read_png(p) for p in sorted(Path(folder).glob("frame_*.png"))), options
+            Path(folder), (images.read_png(p) for p in sorted(Path(folder).glob("frame_*.png"))), options
         )
         movie = time.perf_counter() - start
     rest = seconds[1:] or seconds

@@ -25,11 +25,9 @@ Units: frame sizes in px, times in µs, durations in s.
 from __future__ import annotations
 
 import contextlib
-import io
 import multiprocessing
 import os
 import queue
-import struct
 import sys
 import time
 from pathlib import Path
@@ -38,6 +36,7 @@ import numpy as np
 
 from ..child import Child, ChildDied, can_fork
 from .headless import opengl_started, select_headless_backend
+from .images import GifWriter, read_png, write_png
 from .render import FrameRenderer, RenderOptions
 from .render import caption as scene_caption
 
@@ -60,20 +59,6 @@ def default_workers() -> int:
 # --- PNG and movie files -----------------------------------------------------------------------
 
 
-def write_png(path: Path, image: np.ndarray) -> None:
-    from PIL import Image
-
-    # Level 3 is ~3× faster than the default 6 for frames of large flat areas, ~10 % larger.
-    Image.fromarray(image).save(path, format="PNG", compress_level=3)
-
-
-def read_png(path: Path) -> np.ndarray:
-    from PIL import Image
-
-    with Image.open(path) as image:
-        return np.asarray(image.convert("RGB"))
-
-
 def ffmpeg_available() -> bool:
     try:
         import imageio_ffmpeg
@@ -86,68 +71,9 @@ def ffmpeg_available() -> bool:
 def _even(image: np.ndarray) -> np.ndarray:
     """Pad to even width and height by repeating the last row/column (yuv420p needs it)."""
     h, w = image.shape[:2]
+    if h % 2 == 0 and w % 2 == 0:
+        return image
     return np.pad(image, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
-
-
-class GifWriter:
-    """An animated GIF written frame by frame (Pillow's own writer keeps every frame until
-    it closes). Each frame is quantised to its own 256-colour palette by Pillow, encoded as a
-    one-frame GIF, and its image block is appended to the file with that palette as the
-    frame's local colour table. ``delay_ms`` per frame; loops for ever."""
-
-    def __init__(self, path: Path, delay_ms: int):
-        self._file = open(path, "wb")
-        self._delay = max(2, int(round(delay_ms / 10.0)))  # GIF delays are in 1/100 s
-        self._size = None
-
-    def append(self, image: np.ndarray) -> None:
-        from PIL import Image
-
-        frame = Image.fromarray(np.ascontiguousarray(image)).quantize(256, dither=Image.Dither.NONE)
-        buffer = io.BytesIO()
-        frame.save(buffer, format="GIF")
-        data = buffer.getvalue()
-        width, height, packed = struct.unpack_from("<HHB", data, 6)
-        table = 3 * 2 ** ((packed & 7) + 1) if packed & 0x80 else 0
-        palette = data[13 : 13 + table]
-        at = 13 + table
-        while data[at] == 0x21:  # skip Pillow's extensions: this writer sets its own
-            at += 2
-            while data[at]:
-                at += data[at] + 1
-            at += 1
-        if data[at] != 0x2C:
-            raise ValueError("GifWriter: no image block in Pillow's GIF")
-        descriptor = bytearray(data[at : at + 10])
-        body = data[at + 10 : -1]  # LZW data up to, not including, the trailer
-        if self._size is None:
-            self._size = (width, height)
-            # Header, logical screen without a global table, and the NETSCAPE loop extension.
-            self._file.write(b"GIF89a" + struct.pack("<HHBBB", width, height, 0x70, 0, 0))
-            self._file.write(b"\x21\xff\x0bNETSCAPE2.0\x03\x01\x00\x00\x00")
-        elif (width, height) != self._size:
-            raise ValueError(f"GifWriter: frame {width}×{height} px after frames of {self._size}")
-        self._file.write(b"\x21\xf9\x04\x04" + struct.pack("<H", self._delay) + b"\x00\x00")
-        descriptor[9] = (descriptor[9] & 0x40) | 0x80 | (packed & 7) if table else descriptor[9]
-        self._file.write(bytes(descriptor) + palette + body)
-
-    def close(self) -> None:
-        if not self._file.closed:
-            self._file.write(b"\x3b")
-            self._file.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
-def write_gif(path: Path, frames, fps: int) -> None:
-    """An animated GIF from an iterable of (h, w, 3) uint8 frames, written as they come."""
-    with GifWriter(path, 1000.0 / fps) as writer:
-        for image in frames:
-            writer.append(image)
 
 
 class MovieSink:
@@ -184,8 +110,9 @@ class MovieSink:
                     macro_block_size=1,
                     ffmpeg_log_level="error",
                     # 'veryfast' encodes these flat-shaded frames ~3× faster than the
-                    # default 'medium' for a few per cent more bytes.
-                    output_params=["-preset", "veryfast"],
+                    # default 'medium' for a few per cent more bytes; 'animation' (made for
+                    # flat areas) takes ~15 % less CPU again for the same size.
+                    output_params=["-preset", "veryfast", "-tune", "animation"],
                 )
             else:
                 self._writer = GifWriter(self.path, 1000.0 / self._fps)

@@ -21,6 +21,7 @@ Units: mm, µs, km/s, GPa; frame sizes in pixels.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -451,13 +452,38 @@ class FrameRenderer:
 
     def split_at_front(self, t):
         """The cut-open projectile split at the front: (reached, not yet reached) at t (µs)."""
+        import pyvista as pv
+
         arrival = self.projectile.point_data["arrival_time"]
         if t >= arrival.max():
             return self.projectile, self._empty
         if t < arrival.min():
             return self._empty, self.projectile
-        below, above = self.projectile.clip_scalar(scalars="arrival_time", value=float(t), both=True)
-        return (below.extract_surface(algorithm="dataset_surface"), above.extract_surface(algorithm="dataset_surface"))
+        clip, surfaces = self._front_clip
+        clip.SetValue(float(t))
+        for surface in surfaces:
+            surface.Update()
+        return tuple(pv.wrap(surface.GetOutput()) for surface in surfaces)
+
+    @functools.cached_property
+    def _front_clip(self):
+        # A pipeline made once: VTK's table-based clip (arrival_time ≤ t inside, the rest
+        # as its clipped output) and the surface of each side, ~3× faster a frame than
+        # pyvista's clip_scalar.
+        from vtkmodules.vtkFiltersGeneral import vtkTableBasedClipDataSet
+        from vtkmodules.vtkFiltersGeometry import vtkDataSetSurfaceFilter
+
+        clip = vtkTableBasedClipDataSet()
+        clip.SetInputData(self.projectile)
+        clip.SetInputArrayToProcess(0, 0, 0, 0, "arrival_time")  # port 0, connection 0, point data
+        clip.InsideOutOn()
+        clip.GenerateClippedOutputOn()
+        surfaces = []
+        for port in (0, 1):
+            surface = vtkDataSetSurfaceFilter()
+            surface.SetInputConnection(clip.GetOutputPort(port))
+            surfaces.append(surface)
+        return clip, surfaces
 
     @property
     def _front_surface_shown(self) -> bool:
