@@ -19,6 +19,7 @@ locks another thread of the parent may have held at the fork.
 from __future__ import annotations
 
 import multiprocessing
+import multiprocessing.connection
 import os
 import signal
 import sys
@@ -146,6 +147,15 @@ class Child:
 
     def __exit__(self, *exc: Any) -> None:
         self.kill()
+
+
+def wait_any(children: list[Child], timeout: float | None = None) -> list[Child]:
+    """Handle what any of ``children`` sends, waiting up to ``timeout`` s (None: for ever)
+    for the first word from one of them; returns those whose result (or error) has come."""
+    waiting = {child._receiver: child for child in children if child._outcome is None}
+    for receiver in multiprocessing.connection.wait(list(waiting), timeout):
+        waiting[receiver].done(timeout=0.0)
+    return [child for child in children if child._outcome is not None]
 
 
 def _child_main(sender: Any, name: str, target: Callable[..., Any], args: tuple) -> None:

@@ -73,8 +73,9 @@ for label, workers in (("forked", 2), ("serial", 1), ("spawned", 2)):
                                     2.2, ctx.times, render.RenderOptions(width=64, height=64))
         kept.render(0.1)
     timings = {}
+    movie = "gif" if label != "serial" else "none"
     animation.render_frames(ctx.derived, ctx.mesh, ctx.static["arrival_time"], ctx.static["peak_pressure"], 2.2,
-                            ctx.times[::4], out / label, render.RenderOptions(width=240, height=136, movie="none"),
+                            ctx.times[::4], out / label, render.RenderOptions(width=240, height=136, movie=movie),
                             timings=timings, workers=workers, caption="caption")
     print(label, timings["start_method"], timings["workers"], len(timings["frame_seconds"]))
 """
@@ -99,6 +100,43 @@ def test_parallel_frames_are_the_serial_frames_bit_for_bit(tmp_path):
         serial = images.read_png(tmp_path / "serial" / "frames" / name)
         for label in ("forked", "spawned"):
             np.testing.assert_array_equal(images.read_png(tmp_path / label / "frames" / name), serial)
+    import imageio.v3 as iio
+
+    # The movies hold the frames in order: forked workers send theirs, spawned ones are read back.
+    for label in ("forked", "spawned"):
+        video = iio.imread(tmp_path / label / "front.gif", index=None)
+        assert video.shape[0] == n
+        for frame, name in zip(video, names):
+            png = images.read_png(tmp_path / "serial" / "frames" / name)
+            assert np.abs(frame[..., :3].astype(int) - png).mean() < 4
+
+
+class _Sink:
+    def __init__(self):
+        self.frames = []
+
+    def append(self, image):
+        self.frames.append(int(image[0, 0, 0]))
+
+
+def test_frames_reach_the_movie_in_order_holding_at_most_the_budget(tmp_path):
+    frame = lambda i: np.full((4, 4, 3), i, np.uint8)  # noqa: E731
+    sink = _Sink()
+    feeder = animation._InOrder(sink, tmp_path, 6, keep_bytes=2 * 48)  # room for two frames
+    for i in (3, 1, 4, 5):  # ahead of their turn: 3 and 1 are kept, 4 and 5 only noted
+        images.write_png(tmp_path / animation.frame_name(i), frame(i))
+        feeder.offer(i, frame(i))
+        assert feeder._kept <= feeder.keep_bytes and sink.frames == []
+    assert [i for i, image in feeder._waiting.items() if image is not None] == [3, 1]
+    images.write_png(tmp_path / animation.frame_name(2), frame(2))
+    feeder.poll_files()  # frame 0 is not written yet: nothing can go
+    assert sink.frames == []
+    feeder.offer(0, frame(0))
+    assert sink.frames == [0, 1]  # 2 was written but never offered: its PNG is read on the next poll
+    feeder.poll_files()
+    assert sink.frames == [0, 1, 2, 3, 4, 5] and feeder._kept == 0
+    feeder.offer(2, frame(2))  # a frame offered twice goes once
+    assert sink.frames == [0, 1, 2, 3, 4, 5]
 
 
 @pytest.mark.slow

@@ -417,7 +417,7 @@ def _render_in_fresh_process(frames: int, width: int, height: int, workers: int,
 
 
 def measure_render_speedup(
-    frames: int | None = None, width: int = 1280, height: int = 720, repeats: int = 3
+    frames: int | None = None, width: int = 1280, height: int = 720, repeats: int = 5
 ) -> dict[str, Any]:
     """``render_speedup``: the render effect's frames and movie of the default scene (its 21
     output times at 1280×720, :func:`gpm_fields.viz.animation.render_frames`) on one core

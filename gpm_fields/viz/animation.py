@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..child import Child, ChildDied, can_fork
-from .headless import opengl_started, select_headless_backend
+from ..child import Child, ChildDied, can_fork, wait_any
+from .headless import opengl_started
 from .images import GifWriter, read_png, write_png
-from .render import FrameRenderer, RenderOptions
+from .render import FrameRenderer, RenderOptions, preload
 from .render import caption as scene_caption
 
 FRAMES_FOLDER = "frames"
@@ -142,20 +142,55 @@ def write_movie(folder: Path, frames, options: RenderOptions) -> Path | None:
 
 
 class _InOrder:
-    """Feeds the movie the frames in order while they are being rendered: each frame this
-    process renders is offered with its image; frames of helpers are read from their PNGs
-    once written (a PNG appears under its name only when complete). Holds no frame."""
+    """Feeds the movie the frames in order while they are being rendered, holding few.
 
-    def __init__(self, sink: MovieSink, frames_dir: Path, n: int):
+    :meth:`offer` says frame ``index`` is written, with its image (this process's own, or
+    one a forked worker sent) or without (read from its PNG when its turn comes; a PNG
+    appears under its name only when complete). Frames ahead of their turn wait with
+    their images up to ``keep_bytes`` in all, beyond which only their index waits.
+    :meth:`poll_files` takes every PNG written meanwhile (spawned helpers send nothing)."""
+
+    def __init__(self, sink: MovieSink, frames_dir: Path, n: int, keep_bytes: int = 64 * 2**20):
         self.sink, self.frames_dir, self.n, self.next = sink, frames_dir, n, 0
+        self.keep_bytes = keep_bytes
+        self._waiting: dict[int, np.ndarray | None] = {}
+        self._kept = 0
 
     def offer(self, index: int, image: np.ndarray | None = None) -> None:
-        if index == self.next and image is not None:
+        if index >= self.next and index not in self._waiting:
+            if image is not None and index != self.next and self._kept + image.nbytes > self.keep_bytes:
+                image = None
+            self._waiting[index] = image
+            self._kept += 0 if image is None else image.nbytes
+        self._feed()
+
+    def poll_files(self) -> None:
+        for index in range(self.next, self.n):
+            if index not in self._waiting and not (self.frames_dir / frame_name(index)).exists():
+                break
+            self._waiting.setdefault(index, None)
+        self._feed()
+
+    def _feed(self) -> None:
+        while self.next in self._waiting:
+            image = self._waiting.pop(self.next)
+            if image is None:
+                image = read_png(self.frames_dir / frame_name(self.next))
+            else:
+                self._kept -= image.nbytes
             self.sink.append(image)
             self.next += 1
-        while self.next < self.n and (self.frames_dir / frame_name(self.next)).exists():
-            self.sink.append(read_png(self.frames_dir / frame_name(self.next)))
-            self.next += 1
+
+
+class _SendFrames:
+    """A forked worker's side of :class:`_InOrder`: each frame written goes to the parent
+    with its pixels (cheaper than the parent decoding its PNG again)."""
+
+    def __init__(self, send):
+        self.send = send
+
+    def offer(self, index: int, image: np.ndarray | None = None) -> None:
+        self.send((index, image))
 
 
 # --- the frames, on several cores ---------------------------------------------------------------
@@ -171,10 +206,11 @@ def _take(counter, total: int) -> int | None:
     return index
 
 
-def _render_share(job: dict, counter, progress=None, movie: _InOrder | None = None, finished=None) -> dict[int, float]:
+def _render_share(job: dict, counter, progress=None, movie=None, finished=None) -> dict[int, float]:
     """Render frames taken from ``counter`` until none is left; {index: seconds}. Each PNG is
-    written under a temporary name and renamed, so a PNG under its own name is complete;
-    ``finished`` (a shared counter, or None) counts the frames written."""
+    written under a temporary name and renamed, so a PNG under its own name is complete, then
+    offered to ``movie`` (an :class:`_InOrder` or :class:`_SendFrames`); ``finished`` (a
+    shared counter, or None) counts the frames written."""
     renderer = FrameRenderer(**job["renderer"])
     times, frames_dir = job["times"], Path(job["frames_dir"])
     seconds: dict[int, float] = {}
@@ -205,16 +241,14 @@ def _forked_share(send, job: dict, counter, finished, threads: int) -> dict[int,
     llvmpipe may use in this worker (unless ``LP_NUM_THREADS`` says otherwise): the
     cores over the workers, so the workers do not fight over them."""
     os.environ.setdefault("LP_NUM_THREADS", str(threads))
-    return _render_share(job, counter, finished=finished)
+    return _render_share(job, counter, movie=_SendFrames(send), finished=finished)
 
 
 def _render_forked(job: dict, workers: int, progress, movie: _InOrder) -> dict[int, float]:
     """``workers`` forked children render the frames; this process feeds the movie the
     frames in order as they are written, and reports progress. It opens no OpenGL
     context itself, so the next render in this process can fork again."""
-    select_headless_backend()
-    import pyvista.plotting  # noqa: F401 - once here, not in every worker: they fork with it
-
+    preload()  # VTK's modules imported once here, not in every worker: they fork with them
     context = multiprocessing.get_context("fork")
     counter, finished = context.Value("l", 0), context.Value("l", 0)
     n = len(job["times"])
@@ -222,18 +256,26 @@ def _render_forked(job: dict, workers: int, progress, movie: _InOrder) -> dict[i
     seconds: dict[int, float] = {}
     with contextlib.ExitStack() as stack:
         pending = [
-            stack.enter_context(Child(_forked_share, job, counter, finished, threads, name="gpm-fields frame worker"))
+            stack.enter_context(
+                Child(
+                    _forked_share,
+                    job,
+                    counter,
+                    finished,
+                    threads,
+                    name="gpm-fields frame worker",
+                    on_message=lambda frame: movie.offer(*frame),
+                )
+            )
             for _ in range(workers)
         ]
         while pending:
-            pending[0].done(timeout=0.02)
-            for child in [c for c in pending if c.done(timeout=0.0)]:
+            for child in wait_any(pending, timeout=0.1):
                 pending.remove(child)
                 try:
                     seconds.update(child.result())
                 except ChildDied as died:
                     raise RuntimeError(f"render: a frame worker died (exit code {died.exitcode})") from None
-            movie.offer(-1)  # encode what the workers have finished meanwhile
             if progress is not None:
                 progress(min(finished.value, n) / max(n, 1))
     return seconds
@@ -285,7 +327,7 @@ def _render_spawned(job: dict, workers: int, progress, movie: _InOrder) -> dict[
                     status, value = results.get(timeout=0.05)
                     break
                 except queue.Empty:
-                    movie.offer(-1)  # encode what the helpers have finished meanwhile
+                    movie.poll_files()  # encode what the helpers have finished meanwhile
                     if not any(h.is_alive() for h in helpers) and results.empty():
                         codes = [h.exitcode for h in helpers]
                         raise RuntimeError(f"render: a frame worker died (exit codes {codes})") from None
@@ -378,7 +420,7 @@ def render_frames(
         if missing:
             raise RuntimeError(f"render: frames not written: {missing[:3]} … ({len(missing)})")
         start = time.perf_counter()
-        feeder.offer(-1)  # the frames not yet encoded
+        feeder.poll_files()  # the frames not yet encoded
     finally:
         movie = sink.close()
     if timings is not None:

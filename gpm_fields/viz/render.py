@@ -60,6 +60,28 @@ _LINE_LIFT = 2e-3
 _PLATE_GAP = 2e-2
 
 
+#: VTK modules a first FrameRenderer and frame import lazily (pyvista's Plotter, the clip).
+_LAZY_VTK_MODULES = (
+    "vtkmodules.vtkInteractionWidgets",
+    "vtkmodules.vtkViewsContext2D",
+    "vtkmodules.vtkViewsCore",
+    "vtkmodules.vtkFiltersGeneral",
+    "vtkmodules.vtkFiltersGeometry",
+)
+
+
+def preload() -> None:
+    """Import what a :class:`FrameRenderer` needs, without opening an OpenGL context: done
+    once before frame workers are forked, so that none of them imports it again."""
+    import importlib
+
+    select_headless_backend()
+    import pyvista.plotting  # noqa: F401
+
+    for name in _LAZY_VTK_MODULES:
+        importlib.import_module(name)
+
+
 # --- options ------------------------------------------------------------------------------
 
 
