@@ -395,15 +395,16 @@ print(json.dumps({"seconds": seconds, "workers": timings["workers"], "start_meth
 def _render_in_fresh_process(frames: int, width: int, height: int, workers: int, one_core: bool) -> dict[str, Any]:
     """One render of the default scene's frames and movie in a new Python process, timed
     there from the first frame to the closed movie (VTK already imported). ``one_core``:
-    that process (and all it starts: llvmpipe's threads, ffmpeg) confined to one CPU with
-    ``LP_NUM_THREADS=1``; ``workers`` 0: the default (every core)."""
+    that process (and all it starts: ffmpeg) confined to one CPU with ``LP_NUM_THREADS=0``
+    (llvmpipe rasterises in the rendering thread: 3 % faster on one core than with one
+    rasteriser thread, here); ``workers`` 0: the default (every core)."""
     import subprocess
     import sys
 
     env = dict(os.environ)
     if one_core:
         env["GPM_FIELDS_BENCH_ONE_CORE"] = str(min(os.sched_getaffinity(0)))
-        env["LP_NUM_THREADS"] = "1"
+        env["LP_NUM_THREADS"] = "0"  # rasterise in the rendering thread: the fastest on one core
     done = subprocess.run(
         [sys.executable, "-c", _RENDER_RUN_CODE, str(frames), str(width), str(height), str(workers)],
         capture_output=True,
@@ -424,8 +425,8 @@ def measure_render_speedup(
     over the same on every core (the default workers), medians of ``repeats`` each,
     alternating, each in a fresh process as in a run (VTK imported, nothing rendered yet).
 
-    One core: the process confined to one CPU (``sched_setaffinity``, inherited by llvmpipe's
-    threads and ffmpeg) with ``LP_NUM_THREADS=1``, one worker. Also ``serial_s``: one worker
+    One core: the process confined to one CPU (``sched_setaffinity``, inherited by ffmpeg)
+    with ``LP_NUM_THREADS=0``, one worker. Also ``serial_s``: one worker
     unconfined, where llvmpipe alone already spreads a frame over the cores, and
     ``speedup_over_serial`` (serial_s over all_cores_s)."""
     cores = len(os.sched_getaffinity(0))

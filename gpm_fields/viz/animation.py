@@ -239,8 +239,10 @@ def _render_share(job: dict, counter, progress=None, movie=None, finished=None) 
 def _forked_share(send, job: dict, counter, finished, threads: int) -> dict[int, float]:
     """A forked frame worker (:class:`gpm_fields.child.Child`). ``threads``: the cores
     llvmpipe may use in this worker (unless ``LP_NUM_THREADS`` says otherwise): the
-    cores over the workers, so the workers do not fight over them."""
-    os.environ.setdefault("LP_NUM_THREADS", str(threads))
+    cores over the workers, so the workers do not fight over them. With one core it
+    rasterises in the worker's own thread (``LP_NUM_THREADS=0``): handing each frame to a
+    rasteriser thread made frames ~15 % slower with every core busy."""
+    os.environ.setdefault("LP_NUM_THREADS", str(threads if threads > 1 else 0))
     return _render_share(job, counter, movie=_SendFrames(send), finished=finished)
 
 
