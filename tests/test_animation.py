@@ -202,3 +202,28 @@ def test_peak_python_memory_does_not_grow_with_the_frames(tmp_path, field_contex
     frame_bytes = 160 * 96 * 3
     # Frames kept in memory would add 60 × 46 kB = 2.8 MB; streamed, the peak stays put.
     assert large - small < 10 * frame_bytes, (small, large)
+
+
+@pytest.mark.slow
+def test_a_daemonic_process_renders_its_frames_itself(tmp_path):
+    # A multiprocessing.Pool worker may not start children: the frames are rendered there.
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        method, workers, names = pool.apply(_render_in_a_pool_worker, (str(tmp_path),))
+    assert (method, workers) == ("none", 1)
+    assert names == [animation.frame_name(i) for i in range(3)]
+
+
+def _render_in_a_pool_worker(folder):
+    from pathlib import Path
+
+    from gpm_fields.pipeline.context import Context
+    from gpm_fields.pipeline.registry import run_effects
+
+    scene = gpm_fields.default_scene()
+    ctx = Context(scene=scene, derived=gpm_fields.derive(scene), folder=None)
+    run_effects(ctx, ["peak_pressure", "times"])
+    _, timings = _render(ctx, Path(folder), 2, ctx.times[:3], movie="none")
+    names = sorted(p.name for p in (Path(folder) / "frames").iterdir())
+    return timings["start_method"], timings["workers"], names

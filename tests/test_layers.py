@@ -22,6 +22,7 @@ RANKS = {
     "registry": 0,
     "version": 0,
     "child": 0,
+    "signals": 0,
     "physics": 1,
     "scene": 2,
     "model": 3,

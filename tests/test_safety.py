@@ -704,3 +704,44 @@ def test_calibrate_reads_only_bounded_regular_files(tmp_path, capsys):
     assert main(["calibrate", "attenuation", str(bad)]) == 2
     err = capsys.readouterr().err
     assert len(err) < 500 and "(100000 characters)" in err
+
+
+# --- Ctrl-C while VTK's extension modules initialise ---------------------------------------------
+
+_INTERRUPT_AT_IMPORT = """
+import os, signal, sys
+
+fired = []
+
+def interrupt_at(event, args):  # SIGINT to this process when the module named below is imported
+    if event == "import" and args[0] == os.environ["INTERRUPT_AT"] and not fired:
+        fired.append(True)
+        os.kill(os.getpid(), signal.SIGINT)
+
+sys.addaudithook(interrupt_at)  # VTK's own finder would hide the import from a sys.meta_path hook
+from gpm_fields.cli import entry
+sys.argv = ["gpm-fields", *sys.argv[1:]]
+entry()
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "module",
+    # The first two are imported from the C code that initialises another VTK module: there an
+    # interrupt became "ImportError: Failed to load vtkRenderingContextOpenGL2" (exit 1) or a
+    # segmentation fault.
+    ["vtkmodules.vtkRenderingOpenGL2", "vtkmodules.vtkRenderingContext2D", "pyvista.plotting.plotter"],
+)
+def test_ctrl_c_while_vtk_initialises_is_a_clean_interrupt(tmp_path, module):
+    scene = write(tmp_path / "s.toml", 'effects = ["render"]\n' + PAPER + "[output]\ntimes = 3\n")
+    done = subprocess.run(
+        [sys.executable, "-c", _INTERRUPT_AT_IMPORT, "run", "-q", str(scene), "-o", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "INTERRUPT_AT": module},
+    )
+    assert done.returncode == 130, done.stderr
+    assert "interrupted" in done.stderr and "Traceback" not in done.stderr and "Error" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]

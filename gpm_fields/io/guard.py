@@ -19,7 +19,7 @@ Three failure modes of a long export, each turned into one predictable outcome:
   inside the HDF5 library a ``KeyboardInterrupt`` raised by the default handler
   can land in a destructor or callback, where Python prints "Exception ignored"
   and carries on, so the run finished with exit 0 and replaced the old result.
-  :func:`deferred_signals` holds such signals while the export runs, the
+  :func:`~gpm_fields.signals.deferred_signals` holds such signals while the export runs, the
   exporters stop at the next step boundary (:meth:`WriteGuard.check`), close
   their files, and the signal's own handler then runs from plain Python code,
   where its exception propagates as usual.
@@ -32,15 +32,11 @@ import errno
 import io
 import os
 import shutil
-import signal
-import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import NoSpaceError, WriteError
-
-#: The signals whose Python handlers are deferred while an export writes.
-DEFERRED_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+from ..signals import deferred_signals
 
 _NO_SPACE_ERRNOS = {errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)}
 
@@ -216,37 +212,17 @@ class WriteGuard:
 
 
 @contextlib.contextmanager
-def deferred_signals(pending: list[tuple[int, object]]) -> Iterator[None]:
-    """Hold SIGINT (and SIGTERM, SIGHUP where Python handles them) while the block
-    runs, recording them in ``pending``; on leaving, restore the handlers and run
-    the first recorded signal's own handler (for SIGINT: ``KeyboardInterrupt``).
-
-    Signals whose disposition is the OS default or ignore are left alone (the
-    default action of SIGTERM ends the process without running Python code, so
-    there is nothing to lose). Outside the main thread, where Python cannot set
-    handlers, the block runs undeferred.
-    """
-    originals: dict[int, Callable] = {}
-    if threading.current_thread() is threading.main_thread():
-        for number in DEFERRED_SIGNALS:
-            handler = signal.getsignal(number)
-            if callable(handler):
-                originals[number] = handler
-                signal.signal(number, lambda signum, frame: pending.append((signum, frame)))
-    deferred_exit = False
-    try:
-        yield
-    except _Deferred:
-        deferred_exit = True
-    finally:
-        for number, handler in originals.items():
-            signal.signal(number, handler)
-        if pending:
-            signum, frame = pending[0]
-            pending.clear()
-            originals[signum](signum, frame)
-    if deferred_exit:
-        # The handler returned (it only logs, say), but the export was cut short.
+def _deferred_export(pending: list[tuple[int, object]]) -> Iterator[None]:
+    """The export's block with signals deferred (:func:`gpm_fields.signals.deferred_signals`);
+    an exporter that stopped at a step boundary (:class:`_Deferred`) leaves as interrupted
+    even if the signal's handler returns (it only logs, say)."""
+    cut_short = False
+    with deferred_signals(pending):
+        try:
+            yield
+        except _Deferred:
+            cut_short = True
+    if cut_short:
         raise KeyboardInterrupt
 
 
@@ -261,7 +237,7 @@ def guarded_write(folder: Path, needed: int | None, what: str) -> Iterator[Write
         check_free_space(folder, needed)
     guard = WriteGuard(folder, needed)
     try:
-        with deferred_signals(guard._pending):
+        with _deferred_export(guard._pending):
             yield guard
     except WriteError as error:
         if error.__cause__ is not None and is_no_space(error.__cause__):

@@ -345,11 +345,12 @@ def _render_spawned(job: dict, workers: int, progress, movie: _InOrder) -> dict[
 
 
 def start_method(workers: int) -> str:
-    """How :func:`render_frames` starts ``workers`` frame workers here: "none" (one worker:
-    this process renders), "fork" (Linux, no OpenGL driver loaded in this process yet: every
-    worker a forked child, this process only assembles the movie) or "spawn" (this process
-    and ``workers - 1`` spawned helpers)."""
-    if workers <= 1:
+    """How :func:`render_frames` starts ``workers`` frame workers here: "none" (one worker,
+    or a daemonic process such as a ``multiprocessing.Pool`` worker: this process renders),
+    "fork" (Linux, no OpenGL driver loaded in this process yet: every worker a forked child,
+    this process only assembles the movie) or "spawn" (this process and ``workers - 1``
+    spawned helpers)."""
+    if workers <= 1 or multiprocessing.current_process().daemon:  # a daemon may not start children
         return "none"
     return "fork" if can_fork() and not opengl_started() else "spawn"
 
@@ -395,6 +396,7 @@ def render_frames(
     n = len(times)
     workers = max(1, min(int(workers or default_workers()), n or 1))
     method = start_method(workers)
+    workers = 1 if method == "none" else workers
     job = {
         "renderer": {
             "derived": derived,

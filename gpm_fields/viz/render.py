@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..mesh.cells import corner_nodes
+from ..signals import deferred_signals
 from . import front
 from .headless import egl_available, has_display, osmesa_available, select_headless_backend  # noqa: F401
 
@@ -72,14 +74,21 @@ _LAZY_VTK_MODULES = (
 
 def preload() -> None:
     """Import what a :class:`FrameRenderer` needs, without opening an OpenGL context: done
-    once before frame workers are forked, so that none of them imports it again."""
+    once before frame workers are forked, so that none of them imports it again.
+
+    Ctrl-C (and SIGTERM/SIGHUP) wait until the imports are done: VTK's extension modules
+    import their dependencies from C, and an interrupt there became an ``ImportError`` or
+    a segmentation fault (6 and 4 of 36 interrupts in the first second of a run)."""
     import importlib
 
-    select_headless_backend()
-    import pyvista.plotting  # noqa: F401
+    if "pyvista.plotting" in sys.modules and all(name in sys.modules for name in _LAZY_VTK_MODULES):
+        return
+    with deferred_signals():
+        select_headless_backend()
+        import pyvista.plotting  # noqa: F401
 
-    for name in _LAZY_VTK_MODULES:
-        importlib.import_module(name)
+        for name in _LAZY_VTK_MODULES:
+            importlib.import_module(name)
 
 
 # --- options ------------------------------------------------------------------------------
@@ -298,7 +307,7 @@ class FrameRenderer:
         options: RenderOptions = RenderOptions(),
         caption: str = "",
     ):
-        select_headless_backend()
+        preload()
         import pyvista as pv
 
         self.derived, self.options, self.thickness = derived, options, float(thickness)
