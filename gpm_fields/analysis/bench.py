@@ -372,14 +372,12 @@ from gpm_fields.pipeline.context import Context
 from gpm_fields.pipeline.registry import run_effects
 from gpm_fields.scene import default_scene
 from gpm_fields.viz import animation, render
-from gpm_fields.viz.headless import select_headless_backend
 
 frames, width, height, workers = (int(v) for v in sys.argv[1:5])
 scene = default_scene()
 ctx = Context(scene=scene, derived=derive(scene), folder=None)
 run_effects(ctx, ["peak_pressure", "times"])
-select_headless_backend()
-import pyvista.plotting  # imported before timing, as the run has by the time it renders
+render.preload()  # VTK imported before timing, in both configurations
 times = ctx.times if frames <= 0 else ctx.times[:frames]
 timings = {}
 with tempfile.TemporaryDirectory() as folder:

@@ -12,12 +12,14 @@ llvmpipe uses the cores over the workers (``LP_NUM_THREADS``, unless set), so wo
 not fight over cores. Every worker renders the same scene with the same code at the same
 size, so a frame is the same bit for bit whoever renders it.
 
-Nothing keeps the frames in memory: each is written as a PNG when rendered, and fed to
-the movie in order while the rendering goes on — this process's own frames as it renders
-them, the workers' from their PNGs once complete — ``front.mp4`` through imageio-ffmpeg's
-writer (frames piped one by one to an ffmpeg process, which encodes meanwhile), or
-``front.gif`` (when ffmpeg is missing or the scene asks for it) by :class:`GifWriter`,
-which writes each frame as it comes. Peak memory does not grow with the number of frames.
+The frames are not kept: each is written as a PNG when rendered, and fed to the movie in
+order while the rendering goes on — this process's own frames as it renders them, forked
+workers' as they send their pixels, spawned helpers' from their PNGs once complete; frames
+that arrive ahead of their turn wait, at most 64 MB of them (:class:`_InOrder`). The movie
+is ``front.mp4`` through imageio-ffmpeg's writer (frames piped one by one to an ffmpeg
+process, which encodes meanwhile), or ``front.gif`` (when ffmpeg is missing or the scene
+asks for it) by :class:`GifWriter`, which writes each frame as it comes. Peak memory does
+not grow with the number of frames.
 
 Units: frame sizes in px, times in µs, durations in s.
 """
@@ -206,11 +208,10 @@ def _take(counter, total: int) -> int | None:
     return index
 
 
-def _render_share(job: dict, counter, progress=None, movie=None, finished=None) -> dict[int, float]:
+def _render_share(job: dict, counter, progress=None, movie=None) -> dict[int, float]:
     """Render frames taken from ``counter`` until none is left; {index: seconds}. Each PNG is
     written under a temporary name and renamed, so a PNG under its own name is complete, then
-    offered to ``movie`` (an :class:`_InOrder` or :class:`_SendFrames`); ``finished`` (a
-    shared counter, or None) counts the frames written."""
+    offered to ``movie`` (an :class:`_InOrder` or :class:`_SendFrames`)."""
     renderer = FrameRenderer(**job["renderer"])
     times, frames_dir = job["times"], Path(job["frames_dir"])
     seconds: dict[int, float] = {}
@@ -223,9 +224,6 @@ def _render_share(job: dict, counter, progress=None, movie=None, finished=None) 
             write_png(partial, image)
             os.replace(partial, path)
             seconds[index] = time.perf_counter() - start
-            if finished is not None:
-                with finished.get_lock():
-                    finished.value += 1
             if movie is not None:
                 movie.offer(index, image)
             del image
@@ -236,14 +234,14 @@ def _render_share(job: dict, counter, progress=None, movie=None, finished=None) 
     return seconds
 
 
-def _forked_share(send, job: dict, counter, finished, threads: int) -> dict[int, float]:
+def _forked_share(send, job: dict, counter, threads: int) -> dict[int, float]:
     """A forked frame worker (:class:`gpm_fields.child.Child`). ``threads``: the cores
     llvmpipe may use in this worker (unless ``LP_NUM_THREADS`` says otherwise): the
     cores over the workers, so the workers do not fight over them. With one core it
     rasterises in the worker's own thread (``LP_NUM_THREADS=0``): handing each frame to a
     rasteriser thread made frames ~15 % slower with every core busy."""
     os.environ.setdefault("LP_NUM_THREADS", str(threads if threads > 1 else 0))
-    return _render_share(job, counter, movie=_SendFrames(send), finished=finished)
+    return _render_share(job, counter, movie=_SendFrames(send))
 
 
 def _render_forked(job: dict, workers: int, progress, movie: _InOrder) -> dict[int, float]:
@@ -251,23 +249,20 @@ def _render_forked(job: dict, workers: int, progress, movie: _InOrder) -> dict[i
     frames in order as they are written, and reports progress. It opens no OpenGL
     context itself, so the next render in this process can fork again."""
     preload()  # VTK's modules imported once here, not in every worker: they fork with them
-    context = multiprocessing.get_context("fork")
-    counter, finished = context.Value("l", 0), context.Value("l", 0)
+    counter = multiprocessing.get_context("fork").Value("l", 0)
     n = len(job["times"])
     threads = max(1, default_workers() // workers)
     seconds: dict[int, float] = {}
+    received = [0]  # frames the workers have sent (each is written before it is sent)
+
+    def take_frame(frame) -> None:
+        received[0] += 1
+        movie.offer(*frame)
+
     with contextlib.ExitStack() as stack:
         pending = [
             stack.enter_context(
-                Child(
-                    _forked_share,
-                    job,
-                    counter,
-                    finished,
-                    threads,
-                    name="gpm-fields frame worker",
-                    on_message=lambda frame: movie.offer(*frame),
-                )
+                Child(_forked_share, job, counter, threads, name="gpm-fields frame worker", on_message=take_frame)
             )
             for _ in range(workers)
         ]
@@ -279,7 +274,7 @@ def _render_forked(job: dict, workers: int, progress, movie: _InOrder) -> dict[i
                 except ChildDied as died:
                     raise RuntimeError(f"render: a frame worker died (exit code {died.exitcode})") from None
             if progress is not None:
-                progress(min(finished.value, n) / max(n, 1))
+                progress(min(received[0], n) / max(n, 1))
     return seconds
 
 

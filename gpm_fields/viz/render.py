@@ -78,13 +78,13 @@ def preload() -> None:
 
     Ctrl-C (and SIGTERM/SIGHUP) wait until the imports are done: VTK's extension modules
     import their dependencies from C, and an interrupt there became an ``ImportError`` or
-    a segmentation fault (6 and 4 of 36 interrupts in the first second of a run)."""
+    a segmentation fault (4 and 6 of 36 interrupts in the first second of a run)."""
     import importlib
 
+    select_headless_backend()  # also when the caller imported pyvista itself
     if "pyvista.plotting" in sys.modules and all(name in sys.modules for name in _LAZY_VTK_MODULES):
         return
     with deferred_signals():
-        select_headless_backend()
         import pyvista.plotting  # noqa: F401
 
         for name in _LAZY_VTK_MODULES:
