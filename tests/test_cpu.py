@@ -176,7 +176,7 @@ print(len(collections), gc.isenabled())
 
 
 def test_the_imports_shared_with_forked_children_run_without_garbage_collections():
-    """VTK, pyvista and matplotlib are imported once before the children fork, with Python's
+    """VTK and matplotlib are imported once before the children fork, with Python's
     garbage collector paused (it ran ~390 times during them, for no garbage), and on after."""
     import subprocess
     import sys
@@ -186,8 +186,9 @@ def test_the_imports_shared_with_forked_children_run_without_garbage_collections
     )
     assert done.returncode == 0, done.stderr
     count, enabled = done.stdout.split()
-    # One collection may follow as the collector comes back on: the objects made meanwhile.
-    assert int(count) <= 1 and enabled == "True"
+    # One collection may follow each of the two preloads as the collector comes back on: the
+    # objects made meanwhile (the render's VTK and colour maps, then the plots' figures).
+    assert int(count) <= 2 and enabled == "True"
 
 
 def test_the_collector_stays_off_when_it_was_off():

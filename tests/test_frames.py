@@ -113,7 +113,7 @@ def test_plate_stays_inside_the_frame(field_context, size):
 
 def _text_properties(r):
     props = []
-    props2d = r.plotter.renderer.GetViewProps()
+    props2d = r.renderer.GetViewProps()
     for actor in (props2d.GetItemAsObject(i) for i in range(props2d.GetNumberOfItems())):
         for getter in ("GetTextProperty", "GetTitleTextProperty", "GetLabelTextProperty"):
             if hasattr(actor, getter):

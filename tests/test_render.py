@@ -117,6 +117,49 @@ def test_run_without_render_or_plots_imports_neither(tmp_path):
     assert out.stdout.strip() == "[]"
 
 
+# The command run as `python -m gpm_fields.cli` runs it; what it imported printed as it exits
+# (it leaves by os._exit once its exit handlers ran).
+_COMMAND_MODULES = """
+import atexit, runpy, sys
+atexit.register(lambda: print(sorted(m for m in sys.modules if m.split(".")[0] == "pyvista")[:5], flush=True))
+sys.argv = ["gpm-fields", *sys.argv[1:]]
+runpy.run_module("gpm_fields.cli", run_name="__main__", alter_sys=True)
+"""
+
+
+@pytest.mark.slow
+def test_a_default_run_renders_its_frames_without_pyvista(tmp_path):
+    # pyvista's plotting layer cost the run's parent ~0.3 s of CPU more than the VTK modules
+    # the frames need (docs/speed.md): the frames are drawn with VTK itself.
+    cmd = [sys.executable, "-c", _COMMAND_MODULES, "run", "-q", "-o", str(tmp_path / "out")]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines()[-1] == "[]"
+    assert len(list((tmp_path / "out" / "frames").glob("frame_*.png"))) == 21
+
+
+def test_a_frame_is_drawn_without_pyvista():
+    # What a frame worker does, in a fresh process: set up a renderer, draw one frame.
+    code = textwrap.dedent("""
+        import sys
+        import gpm_fields
+        from gpm_fields.pipeline.context import Context
+        from gpm_fields.pipeline.registry import run_effects
+        from gpm_fields.viz import render
+        scene = gpm_fields.default_scene()
+        ctx = Context(scene=scene, derived=gpm_fields.derive(scene), folder=None)
+        run_effects(ctx, ["peak_pressure", "times"])
+        r = render.FrameRenderer(ctx.derived, ctx.mesh, ctx.static["arrival_time"], ctx.static["peak_pressure"],
+                                 scene.target.thickness, ctx.times, render.RenderOptions(width=320, height=180))
+        image = r.render(float(ctx.times[10]))
+        r.close()
+        print(image.shape, image.dtype, sorted(m for m in sys.modules if m.split(".")[0] == "pyvista")[:5])
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "(180, 320, 3) uint8 []"
+
+
 # --- the front in a rendered frame ----------------------------------------------------------------
 
 
@@ -312,8 +355,10 @@ from gpm_fields import signals
 if sys.argv[1] == "command":
     signals.install()
 from gpm_fields.viz import render
+from gpm_fields.pipeline.effects import plots
 assert "matplotlib" not in sys.modules
-render.preload()
+render.preload()  # matplotlib's colour maps (no artists), as a run's render effect prepares
+plots.preload()  # then its figures, as the plots effect prepares
 import matplotlib.artist
 from matplotlib.lines import Line2D
 print("skipped" if "not listed here" in Line2D.set.__doc__ else "listed", "markeredgecolor" in Line2D.set.__doc__)

@@ -59,14 +59,13 @@ def select_headless_backend() -> str | None:
 
     Sets ``VTK_DEFAULT_OPENGL_WINDOW`` (only if unset, only on Linux without a
     display) to ``vtkEGLRenderWindow`` when EGL loads, else ``vtkOSOpenGLRenderWindow``
-    when OSMesa loads, and ``ALLOW_PLOTTING=true`` (unless set) so that pyvista does not
-    probe for OpenGL again. Raises RuntimeError naming the Debian packages when neither does.
+    when OSMesa loads. Raises RuntimeError naming the Debian packages when neither does.
     """
     if not sys.platform.startswith("linux") or has_display():
         return None
     chosen = os.environ.get("VTK_DEFAULT_OPENGL_WINDOW")
     if chosen:
-        return _skip_pyvista_probe(chosen)
+        return chosen
     if egl_available():
         chosen = "vtkEGLRenderWindow"
     elif osmesa_available():
@@ -77,12 +76,4 @@ def select_headless_backend() -> str | None:
             "libgl1-mesa-dri) or OSMesa (Debian: libosmesa6), or run under Xvfb"
         )
     os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = chosen
-    return _skip_pyvista_probe(chosen)
-
-
-def _skip_pyvista_probe(chosen: str) -> str:
-    # pyvista's first Plotter in a process probes for OpenGL with a throwaway render window
-    # (~70 ms, in every frame worker) only to warn when there is none; the libraries were
-    # checked here, and a real failure still raises when the window is made.
-    os.environ.setdefault("ALLOW_PLOTTING", "true")
     return chosen

@@ -13,7 +13,6 @@ matplotlib is left alone.
 from __future__ import annotations
 
 import contextlib
-import sys
 from collections.abc import Iterator
 
 #: What the property lists read in a command-line process (``help(Line2D.set)``, say).
@@ -27,9 +26,10 @@ def _skipped(artist) -> str:
 @contextlib.contextmanager
 def property_docs_skipped(skip: bool) -> Iterator[None]:
     """matplotlib's artists' property lists not built while the block imports matplotlib, when
-    ``skip`` (the command line: :func:`gpm_fields.signals.installed`) and matplotlib's artists
-    are not imported yet; ``matplotlib.artist.kwdoc`` is itself again after the block."""
-    if not skip or "matplotlib.artist" in sys.modules:
+    ``skip`` (the command line: :func:`gpm_fields.signals.installed`), also when some of them
+    were imported before (the render effect's colour maps import ``matplotlib.artist``, then the
+    plots import the figures); ``matplotlib.artist.kwdoc`` is itself again after the block."""
+    if not skip:
         yield
         return
     import matplotlib.artist as artist

@@ -40,7 +40,7 @@ from .framing import MIN_FONT_PX, SCALAR_BAR_TITLE, Framing  # noqa: F401
 from .headless import egl_available, has_display, osmesa_available, select_headless_backend  # noqa: F401
 from .labels import _plain_text, _text_size, colour_range, nice_step, time_label
 from .matplotlib_import import property_docs_skipped
-from .surfaces import front_outline, projectile_surfaces
+from .surfaces import arrow, box, empty_polydata, front_outline, projectile_surfaces
 
 CAMERAS = ("iso", "side", "top")
 MOVIES = ("mp4", "gif", "none")
@@ -72,34 +72,42 @@ _LINE_LIFT = 1e-2
 _PLATE_GAP = 2e-2
 
 
-#: VTK modules a first FrameRenderer and frame import lazily (pyvista's Plotter, the clip).
-_LAZY_VTK_MODULES = (
-    "vtkmodules.vtkInteractionWidgets",
-    "vtkmodules.vtkViewsContext2D",
-    "vtkmodules.vtkViewsCore",
+#: VTK modules a FrameRenderer and its frames use (the scene, the clip, the sources).
+_VTK_MODULES = (
+    "vtkmodules.vtkRenderingOpenGL2",
+    "vtkmodules.vtkRenderingCore",
+    "vtkmodules.vtkRenderingFreeType",
+    "vtkmodules.vtkRenderingAnnotation",
+    "vtkmodules.vtkFiltersSources",
+    "vtkmodules.vtkFiltersCore",
     "vtkmodules.vtkFiltersGeneral",
     "vtkmodules.vtkFiltersGeometry",
+    "vtkmodules.vtkCommonDataModel",
+    "vtkmodules.util.numpy_support",
+    "matplotlib.cm",  # the colour maps
+    "gpm_fields.viz.vtk_scene",
 )
 
 
 def preload() -> None:
     """Import what a :class:`FrameRenderer` needs, without opening an OpenGL context: done
-    once before frame workers are forked, so that none of them imports it again.
+    once before frame workers are forked, so that none of them imports it again. Plain VTK
+    (and matplotlib's colour maps): not pyvista, whose plotting layer cost every run's parent
+    ~0.3 s of CPU more.
 
     Ctrl-C (and SIGTERM/SIGHUP) wait until the imports are done: VTK's extension modules
     import their dependencies from C, and an interrupt there became an ``ImportError`` or
     a segmentation fault (4 and 6 of 36 interrupts in the first second of a run)."""
     import importlib
 
-    select_headless_backend()  # also when the caller imported pyvista itself
-    if "pyvista.plotting" in sys.modules and all(name in sys.modules for name in _LAZY_VTK_MODULES):
+    select_headless_backend()
+    if all(name in sys.modules for name in _VTK_MODULES):
         return
-    # Their ~190 000 objects set the collector off ~390 times, for no garbage.
+    # Their objects set the collector off hundreds of times, for no garbage.
     command = signals.installed()
+    # matplotlib's colour maps import its artists: their property lists skipped, as for the plots.
     with collector_paused(freeze=command), deferred_signals(), property_docs_skipped(command):
-        import pyvista.plotting  # noqa: F401
-
-        for name in _LAZY_VTK_MODULES:
+        for name in _VTK_MODULES:
             importlib.import_module(name)
 
 
@@ -179,7 +187,9 @@ class FrameRenderer:
         caption: str = "",
     ):
         preload()
-        import pyvista as pv
+        from vtkmodules.vtkCommonDataModel import vtkPolyData
+
+        from . import vtk_scene
 
         self.derived, self.options, self.thickness = derived, options, float(thickness)
         self.caption = caption
@@ -197,23 +207,14 @@ class FrameRenderer:
             },
             n_around=max(16, options.resolution),
         )
-        # A theme of our own: frames before contact or after the last arrival have empty
-        # parts, which pyvista's default theme refuses; the global theme stays untouched.
-        theme = pv.themes.Theme()
-        theme.allow_empty_mesh = True
-        # MSAA costs ~10× the frame under llvmpipe; FXAA (below) is a cheap pass that works with EGL.
-        theme.multi_samples = 0
-        self.plotter = pv.Plotter(off_screen=True, window_size=(options.width, options.height), theme=theme)
-        self.plotter.set_background(BACKGROUND)
-        self.plotter.renderer.SetUseFXAA(True)
+        self.window, self.renderer = vtk_scene.open_window(options.width, options.height, BACKGROUND)
         # The actors are made once; a frame only swaps their data: a clip of the
         # projectile at the front, the new front, the plate's position, the label.
         # Empty parts keep the arrays' names, so the mapper colouring by them stays valid.
-        self._empty = pv.PolyData()
-        for name in self.projectile.point_data:
-            self._empty.point_data[name] = np.empty(0)
-        self._reached, self._ahead = self.projectile.copy(), pv.PolyData()
-        self._outline = pv.PolyData()
+        self._empty = empty_polydata(("arrival_time", "peak_pressure"))
+        self._reached, self._ahead = vtkPolyData(), vtkPolyData()
+        self._reached.DeepCopy(self.projectile)
+        self._outline = vtkPolyData()
         self._add_projectile()
         self._add_front()
         self._plate = self._add_plate()
@@ -223,40 +224,30 @@ class FrameRenderer:
         self._fix_camera()
 
     def _add_projectile(self) -> None:
+        from . import vtk_scene
+
         o = self.options
-        self.plotter.add_mesh(
-            self._reached,
-            scalars="peak_pressure",
-            cmap=o.colormap,
-            clim=self.clim,
-            show_edges=o.show_edges,
-            edge_color="#303030",
-            line_width=0.5,
-            reset_camera=False,
-            scalar_bar_args={
-                "title": SCALAR_BAR_TITLE,
-                "color": LABEL_COLOR,
-                "vertical": True,
-                "title_font_size": self.framing.px(18),
-                "label_font_size": self.framing.px(16),
-                "fmt": self._label_format,
-                "n_labels": self._n_labels,
-                "font_family": FONT_FAMILY,
-            },
+        reached = vtk_scene.surface_actor(
+            self.renderer, self._reached, line_width=0.5, edge_color="#303030", edges=o.show_edges
         )
-        bar = self.plotter.scalar_bar
+        table = vtk_scene.colour_table(o.colormap, self.clim)
+        vtk_scene.colour_by(reached, "peak_pressure", table)
         # The title is a text of our own above the bar (_add_labels): VTK's drew it larger than
         # its size below 720 px, so the layout could not reserve room for it.
-        bar.SetTitle("")
-        bar.UnconstrainedFontSizeOn()
-        _plain_text(bar.GetLabelTextProperty())
-        self.plotter.add_mesh(
+        self.scalar_bar = vtk_scene.scalar_bar(
+            self.renderer, table, self._n_labels, self._label_format, self.framing.px(16), LABEL_COLOR
+        )
+        self.scalar_bar.GetTitleTextProperty().SetFontSize(self.framing.px(18))
+        bar = self.scalar_bar
+        for prop in (bar.GetLabelTextProperty(), bar.GetTitleTextProperty(), bar.GetAnnotationTextProperty()):
+            _plain_text(prop)
+        vtk_scene.surface_actor(
+            self.renderer,
             self._ahead,
             color=UNSHOCKED_COLOR,
-            show_edges=o.show_edges,
-            edge_color="#808080",
             line_width=0.5,
-            reset_camera=False,
+            edge_color="#808080",
+            edges=o.show_edges,
         )
 
     def _add_front(self) -> None:
@@ -264,40 +255,43 @@ class FrameRenderer:
         # the opened half, however faint, veiled the pressure colours it lies over.
         if not self.options.show_front:
             return
-        p = self.plotter
-        p.add_mesh(
+        from . import vtk_scene
+
+        vtk_scene.surface_actor(
+            self.renderer,
             self._outline,
             color=FRONT_COLOR,
             line_width=max(2.0, 3.0 * self.options.height / 720.0),
             lighting=False,  # white from every camera, not shaded by the lights
-            reset_camera=False,
         )
 
     def _add_plate(self):
         if not self.options.show_plate:
             return None
+        from . import vtk_scene
+
         gap = _PLATE_GAP * self.derived.radius
-        slab = front.plate_slab(self.derived, 0.0, self.thickness, self.extent, (-self.extent, -gap))
-        return self.plotter.add_mesh(slab, color=PLATE_COLOR, opacity=PLATE_OPACITY, reset_camera=False)
+        slab = box(front.plate_bounds(self.derived, 0.0, self.thickness, self.extent, (-self.extent, -gap)))
+        return vtk_scene.surface_actor(self.renderer, slab, color=PLATE_COLOR, opacity=PLATE_OPACITY)
 
     def _add_axis(self) -> None:
         """The impact axis x (mm) as a ruler beneath the ball, ticks on round values, 0 at
         the first contact."""
+        from . import vtk_scene
+
         (low, y, _), end = self.framing.axis_ends()
         step = nice_step(2.0 * self.derived.radius)
-        ruler = self.plotter.add_ruler(
+        ruler = vtk_scene.ruler(
+            self.renderer,
             (low, y, 0.0),
             tuple(end),
             title="x (mm)",
-            number_labels=int(round(-low / step)) + 1,
+            n_labels=int(round(-low / step)) + 1,
             label_format="%g",
-            font_size_factor=0.8,
-            label_color=LABEL_COLOR,
-            tick_color=LABEL_COLOR,
-            tick_length=int(round(8 * self.options.height / 720.0)),
+            tick_px=int(round(8 * self.options.height / 720.0)),
+            font_factor=0.8,
         )
         ruler.SetRange(low, 0.0)
-        ruler.SetAdjustLabels(False)
         ruler.GetProperty().SetColor(0.85, 0.85, 0.85)
         for prop in (ruler.GetTitleTextProperty(), ruler.GetLabelTextProperty()):
             _plain_text(prop)
@@ -305,19 +299,12 @@ class FrameRenderer:
     def _add_direction(self) -> None:
         """An arrow above the ball, behind the plate's rear face, showing the plate's motion
         (−x at V0); it and its label move with the plate (:meth:`update`)."""
-        import pyvista as pv
+        from . import vtk_scene
 
         radius = self.derived.radius
         start = np.array([self.thickness + 0.6 * radius, 1.12 * radius, 0.0])
-        arrow = pv.Arrow(
-            start=start,
-            direction=(-1.0, 0.0, 0.0),
-            scale=0.5 * radius,
-            tip_length=0.3,
-            tip_radius=0.09,
-            shaft_radius=0.03,
-        )
-        self._arrow = self.plotter.add_mesh(arrow, color=LABEL_COLOR, reset_camera=False, lighting=False)
+        shape = arrow(start, (-1.0, 0.0, 0.0), 0.5 * radius, tip_length=0.3, tip_radius=0.09, shaft_radius=0.03)
+        self._arrow = vtk_scene.surface_actor(self.renderer, shape, color=LABEL_COLOR, lighting=False)
         # A text actor placed in world coordinates (moved in update()): VTK's label mapper
         # copies its points, so it would not move.
         # Above the arrow, ending over its tail: centred, it reached far right of the plate at
@@ -333,9 +320,9 @@ class FrameRenderer:
     def _text(self, text: str, position, px: int):
         """A label in :data:`FONT_FAMILY`, ``px`` pixels high, at ``position`` (px from the
         bottom-left corner)."""
-        actor = self.plotter.add_text(text, position=position, font_size=1, color=LABEL_COLOR, font=FONT_FAMILY)
-        actor.GetTextProperty().SetFontSize(px)  # pyvista doubles font_size; set pixels directly
-        return actor
+        from . import vtk_scene
+
+        return vtk_scene.text_actor(self.renderer, text, position, px, LABEL_COLOR, FONT_FAMILY)
 
     def _add_labels(self):
         at = self.framing.layout
@@ -343,7 +330,7 @@ class FrameRenderer:
         self._text(self.framing.speed_text(), (at["panel_x"], at["speed_y"]), at["line_px"])
         self._text(SCALAR_BAR_TITLE, (at["panel_x"], at["title_y"]), at["title_px"])
         width, height = self.options.width, self.options.height
-        bar = self.plotter.scalar_bar
+        bar = self.scalar_bar
         bar.GetPositionCoordinate().SetValue(at["panel_x"] / width, at["bar"][0] / height)
         bar.GetPosition2Coordinate().SetValue(self.framing.px(51) / width, (at["bar"][1] - at["bar"][0]) / height)
         if self.caption:
@@ -355,19 +342,18 @@ class FrameRenderer:
         return label
 
     def split_at_front(self, t):
-        """The cut-open projectile split at the front: (reached, not yet reached) at t (µs)."""
-        import pyvista as pv
-
-        arrival = self.projectile.point_data["arrival_time"]
-        if t >= arrival.max():
+        """The cut-open projectile split at the front: (reached, not yet reached) at t (µs),
+        each a ``vtkPolyData``."""
+        arrival = self.projectile.GetPointData().GetArray("arrival_time").GetRange()
+        if t >= arrival[1]:
             return self.projectile, self._empty
-        if t < arrival.min():
+        if t < arrival[0]:
             return self._empty, self.projectile
         clip, surfaces = self._front_clip
         clip.SetValue(float(t))
         for surface in surfaces:
             surface.Update()
-        return tuple(pv.wrap(surface.GetOutput()) for surface in surfaces)
+        return tuple(surface.GetOutput() for surface in surfaces)
 
     @functools.cached_property
     def _front_clip(self):
@@ -409,39 +395,40 @@ class FrameRenderer:
         room = (margin, margin, at["panel_x"] - margin, self.options.height - at["bottom_band"] - margin)
         # The plate's label ends at its anchor; its width in px.
         label_width = _text_size(self._arrow_label.GetInput(), self.framing.px(22))[0]
-        cam = self.plotter.camera
-        axes = (direction, up, right, math.tan(math.radians(cam.view_angle) / 2.0))
+        cam = self.renderer.GetActiveCamera()
+        axes = (direction, up, right, math.tan(math.radians(cam.GetViewAngle()) / 2.0))
         framing = self.framing
         points, anchors = framing.framed_points(), framing.label_anchors(self._arrow_label_at)
         focal, distance = framing.fit(points, anchors, label_width, axes, room)
-        cam.focal_point = tuple(focal)
-        cam.position = tuple(focal + direction * distance)
-        cam.up = tuple(up)
-        self.plotter.renderer.ResetCameraClippingRange(self.framing.clipping_bounds())
-        self.plotter.camera_set = True
+        cam.SetFocalPoint(*focal)
+        cam.SetPosition(*(focal + direction * distance))
+        cam.SetViewUp(*up)
+        self.renderer.ResetCameraClippingRange(self.framing.clipping_bounds())
 
     def update(self, t: float) -> None:
         """Set every actor to time t (µs)."""
         reached, ahead = self.split_at_front(t)
-        self._reached.copy_from(reached)
-        self._ahead.copy_from(ahead)
+        self._reached.DeepCopy(reached)
+        self._ahead.DeepCopy(ahead)
         if self.options.show_front:
             n = self.options.resolution
             # Face-on (side) the rims on the shell behind the section would cross it.
-            self._outline.copy_from(front_outline(self.derived, t, self._lift, n, rims=self._rims_shown))
+            self._outline.DeepCopy(front_outline(self.derived, t, self._lift, n, rims=self._rims_shown))
         shift = -self.derived.v0 * float(t)
         if self._plate is not None:
             self._plate.SetPosition(shift, 0.0, 0.0)
         # The arrow and its label ride with the plate.
         self._arrow.SetPosition(shift, 0.0, 0.0)
         self._arrow_label.GetPositionCoordinate().SetValue(*(self._arrow_label_at + [shift, 0.0, 0.0]))
-        self._label.input = time_label(t)
+        self._label.SetInput(time_label(t))
 
     def render(self, t: float) -> np.ndarray:
         """The frame at time t (µs) as an (height, width, 3) uint8 image."""
+        from . import vtk_scene
+
         self.update(t)
-        self.plotter.render()
-        return self.plotter.screenshot(return_img=True)
+        self.window.Render()
+        return vtk_scene.pixels(self.window)
 
     def world_to_pixel(self, points) -> np.ndarray:
         """(column, row) pixel positions, from the image's top-left corner, of world points
@@ -453,9 +440,10 @@ class FrameRenderer:
         out = []
         for point in np.atleast_2d(np.asarray(points, dtype=float)):
             coord.SetValue(*point)
-            x, y = coord.GetComputedDoubleDisplayValue(self.plotter.renderer)
+            x, y = coord.GetComputedDoubleDisplayValue(self.renderer)
             out.append((x, self.options.height - 1 - y))
         return np.asarray(out)
 
     def close(self) -> None:
-        self.plotter.close()
+        """Release the window and its OpenGL context."""
+        self.window.Finalize()
