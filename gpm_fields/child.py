@@ -56,7 +56,7 @@ def can_fork() -> bool:
 @contextlib.contextmanager
 def collector_paused(freeze: bool = False) -> Iterator[None]:
     """Python's cyclic garbage collector off for the block (as it was, after it), for the big
-    imports a parent does once before it forks (VTK, pyvista, matplotlib): they make ~190 000
+    imports a parent does once before it forks (VTK, matplotlib; pyvista too when measured): they make ~190 000
     long-lived objects and no garbage, yet set off ~390 collections, three of them full, which
     were ~0.27 s of the default run's ~2.2 s of CPU importing them (load 6–10).
 

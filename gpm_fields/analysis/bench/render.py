@@ -27,7 +27,7 @@ def measure_seconds_per_frame(
 
     A frame is what the render effect does per output time: clip the cut-open projectile
     at the front, rebuild the front, render off-screen, write the PNG. Returns frames,
-    width, height (px), camera, setup_s (surfaces and plotter, s), first_frame_s (OpenGL
+    width, height (px), camera, setup_s (surfaces and VTK scene, s), first_frame_s (OpenGL
     context and shaders included, s), median_frame_s (over the frames after the first, s),
     movie_s (encoding, s), backend (VTK's window class) and cores.
     """

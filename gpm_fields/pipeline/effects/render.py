@@ -127,5 +127,5 @@ EFFECT = Effect(
     files=("frames/frame_*.png", "front.mp4", "front.gif"),
     schema={"render": RENDER_KEYS},
     order=60,
-    prepare=preload,  # VTK and pyvista (with matplotlib) once, before the plots child forks
+    prepare=preload,  # VTK and matplotlib's colour maps once, before the plots child forks
 )
