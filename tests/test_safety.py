@@ -729,8 +729,8 @@ entry()
     "module",
     # The first two are imported from the C code that initialises another VTK module: there an
     # interrupt became "ImportError: Failed to load vtkRenderingContextOpenGL2" (exit 1) or a
-    # segmentation fault.
-    ["vtkmodules.vtkRenderingOpenGL2", "vtkmodules.vtkRenderingContext2D", "pyvista.plotting.plotter"],
+    # segmentation fault (then with pyvista's plotting layer; the frames' own VTK modules now).
+    ["vtkmodules.vtkRenderingOpenGL2", "vtkmodules.vtkRenderingUI", "vtkmodules.vtkRenderingAnnotation"],
 )
 def test_ctrl_c_while_vtk_initialises_is_a_clean_interrupt(tmp_path, module):
     scene = write(tmp_path / "s.toml", 'effects = ["render"]\n' + PAPER + "[output]\ntimes = 3\n")

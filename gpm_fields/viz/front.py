@@ -14,7 +14,8 @@ x ∈ [−V0·t, −V0·t + h].
 
 The builders return plain numpy arrays (points in mm as (N, 3) x, y, z with
 r = √(y² + z²); faces as (M, 3) vertex indices); :func:`front_surface` and
-:func:`plate_slab` wrap them as ``pyvista.PolyData``, importing pyvista only then.
+:func:`plate_slab` wrap them as ``pyvista.PolyData``, importing pyvista only then (the
+frames build their VTK data themselves: :mod:`gpm_fields.viz.surfaces`).
 Angles φ around the axis are measured from +y towards +z: y = r·cos φ, z = r·sin φ.
 """
 
