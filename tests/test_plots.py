@@ -162,8 +162,8 @@ def test_fig8_legend_sits_above_the_data():
 
 
 def test_a_plot_is_drawn_once_and_looks_as_savefig_draws_it(tmp_path, monkeypatch):
-    # savefig lays a constrained-layout figure out in a draw of its own before the one that
-    # makes the pixels; save() draws once (bench default_run_cpu_over_frames), the same pixels.
+    # A figure is drawn once (bench default_run_cpu_over_frames): no layout engine drawing it
+    # to measure it first; save() makes the pixels savefig makes.
     from matplotlib.figure import Figure
     from PIL import Image
 

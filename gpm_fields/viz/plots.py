@@ -37,6 +37,7 @@ from ..physics import attenuation, reference
 from ..physics.fit import fit_attenuation
 from ..scene import PAPER_MATERIAL
 from . import front
+from .plot_layout import figure_legend, lay_out
 
 PLOTS_FOLDER = "plots"
 FIGSIZE = (8.0, 5.0)  # inches
@@ -50,6 +51,8 @@ PAPER_FIG8_TIMES_US = tuple(np.round(np.arange(1, 11) * 0.1, 1))
 PAPER_THICKNESS_MM = 2.2
 #: Smallest font (pt) of text inside the figures (Fig 5's numbers were 7 pt).
 ANNOTATION_PT = 9
+#: Width (in) a 9 pt caption character takes, with room to spare (DejaVu Sans averages ~0.06 in).
+CAPTION_CHAR_IN = 0.075
 
 _SPEED_STYLES = {"average": "-", "hugoniot": "-.", "given": "--"}
 
@@ -114,26 +117,26 @@ def new_figure(nrows=1, ncols=1, **kwargs):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=kwargs.pop("figsize", FIGSIZE), dpi=DPI, layout="constrained")
+    # No layout engine: each builder ends with lay_out(), which places the axes once.
+    fig = Figure(figsize=kwargs.pop("figsize", FIGSIZE), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
 def set_title(ax, text: str, **kwargs) -> None:
     """The axes' title at the top of its frame. Placed there, not searched for: matplotlib's
-    automatic title position looks for tick labels it could overlap at every draw (and the
-    constrained layout draws twice), which was a fifth of the plots' CPU; these axes have no
-    tick labels on top, so the title lands at the same pixel either way."""
+    automatic title position looks for tick labels it could overlap at every draw, which was
+    a fifth of the plots' CPU; these axes have no tick labels on top, so the title lands at
+    the same pixel either way."""
     ax.set_title(text, y=1.0, **kwargs)
 
 
 def save(fig, path: Path) -> Path:
     """Write ``fig`` (made by :func:`new_figure`) as a PNG at :data:`DPI` dpi, in one draw.
 
-    ``Figure.savefig`` draws a figure with a layout engine twice: once without output, to lay
-    it out, then again for the pixels. The Agg canvas's ``print_png`` lays it out (the
-    constrained layout's two passes) and draws it in one go: the same pixels, a fifth less CPU
-    for the run's six plots. zlib at level 3 (Pillow's default is 6) takes a third less time
+    The figures have no layout engine (:func:`~gpm_fields.viz.plot_layout.lay_out` placed
+    their axes), so this is their one draw; the Agg canvas's ``print_png`` makes the pixels
+    ``Figure.savefig`` would. zlib at level 3 (Pillow's default is 6) takes a third less time
     to compress them, for files ~1 % smaller (these flat plots compress no better at 6)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -177,6 +180,7 @@ def jim_velocities(scene, derived=None):
     set_title(ax, f"Jet initiation model (Fig 2): V0 = {d.v0:g} km/s, R = {d.radius:g} mm")
     ax.legend(loc="upper right", fontsize=9)
     ax.grid(alpha=0.3)
+    lay_out(fig)
     return fig
 
 
@@ -220,14 +224,16 @@ def fronts_by_velocity(scene):
         ax.grid(alpha=0.3)
         ax.set_xlabel("x (mm)")
     np.atleast_1d(axes).ravel()[0].set_ylabel("r (mm)")
-    fig.legend(
+    figure_legend(
+        fig,
         list(handles.values()),
         [f"model front, {k}" if k != "plate face" else k for k in handles],
-        loc="outside lower center",
+        "below",
         ncols=4,
         fontsize=ANNOTATION_PT,
     )
     fig.suptitle(f"Fronts at t = {t:.3g} µs (Fig 5), {case.note}", fontsize=11)
+    lay_out(fig)
     return fig
 
 
@@ -262,8 +268,16 @@ def pressure_along_front(scene, derived=None):
             if rim_rise is None and t > d.t0 and p[-1] - p.min() > 0.005 * d.p0 and np.argmin(p) > 0.8 * p.size:
                 rim_rise = (float(r[-1]), float(p[-1]), t)
     ax.axvline(d.radius, color="0.5", ls=":", lw=1.0)
+    # Left of the line: right of it the label ran past the axes (and the figure's edge).
     ax.text(
-        d.radius, 0.02, " r = R\n (surface)", transform=ax.get_xaxis_transform(), fontsize=7, color="0.4", va="bottom"
+        d.radius,
+        0.02,
+        "r = R \n(surface) ",
+        transform=ax.get_xaxis_transform(),
+        fontsize=7,
+        color="0.4",
+        va="bottom",
+        ha="right",
     )
     if rim_rise is not None:
         r_end, p_end, t_end = rim_rise
@@ -287,6 +301,7 @@ def pressure_along_front(scene, derived=None):
     )
     ax.legend(title="t", fontsize=8, ncols=4, loc="lower left")
     ax.grid(alpha=0.3)
+    lay_out(fig)
     return fig
 
 
@@ -346,8 +361,9 @@ def axial_pressure(scene, derived=None):
     # The axis spans the data (0 … P0); the legend (a dozen entries) sits beside the axes,
     # not in headroom bought by stretching the axis.
     ax.set_ylim(0.0, d.p0 * 1.06 if d.p0 > 0 else 1.0)
-    fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside right upper")
+    figure_legend(fig, *ax.get_legend_handles_labels(), "beside", fontsize=8)
     ax.grid(alpha=0.3)
+    lay_out(fig)
     return fig
 
 
@@ -389,6 +405,7 @@ def attenuation_fit(scene):
     set_title(ax, f"Axial attenuation (Fig 10, Eq 18)\n{case.note}", fontsize=11)
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
+    lay_out(fig)
     return fig
 
 
@@ -452,6 +469,7 @@ def front_speed(scene):
             ax.grid(alpha=0.3)
     v0 = case.scene.impact.velocity
     fig.suptitle(f"Front position and speed (Fig 11, Table 3), V0 = {v0:g} km/s\n{case.note}", fontsize=11)
+    lay_out(fig)
     return fig
 
 
@@ -489,9 +507,11 @@ PRESSURE_PLOTS = ("pressure_along_front.png", "axial_pressure.png", "attenuation
 
 
 def caption_borrowed(fig, note: str) -> None:
-    """A caption beneath the figure: its pressures come from constants not fitted on the pair."""
-    fig.supxlabel(
-        f"Warning: {note}; fit your own with `gpm-fields calibrate attenuation FILE.csv`",
-        fontsize=9,
-        color="#a02020",
-    )
+    """A caption beneath the figure: its pressures come from constants not fitted on the pair.
+    Wrapped to the figure's width (a 9 pt character is ~0.07 in wide on average)."""
+    import textwrap
+
+    text = f"Warning: {note}; fit your own with `gpm-fields calibrate attenuation FILE.csv`"
+    columns = int(fig.get_figwidth() / CAPTION_CHAR_IN)
+    fig.supxlabel(textwrap.fill(text, columns), fontsize=9, color="#a02020")
+    lay_out(fig)
