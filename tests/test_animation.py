@@ -1,6 +1,7 @@
 """Frames rendered on several cores are those of a serial render, bit for bit; the movie is
 assembled from the PNGs frame by frame (MP4 and the streaming GIF writer)."""
 
+import subprocess
 import sys
 import textwrap
 
@@ -55,6 +56,7 @@ def test_workers_key_is_validated():
 
 
 _SERIAL_AND_PARALLEL = """
+import subprocess
 import sys
 from pathlib import Path
 import numpy as np
@@ -273,3 +275,25 @@ def test_forked_workers_share_one_renderer_built_before_the_fork(tmp_path):
     assert method == "fork"
     assert log.read_text().split() == [parent]
     assert len(list((tmp_path / "out" / "frames").glob("frame_*.png"))) == len(range(0, 21, 4))
+
+
+@pytest.mark.skipif(not animation.ffmpeg_available(), reason="no ffmpeg")
+def test_the_mp4_is_written_without_importing_imageio(tmp_path):
+    # imageio-ffmpeg's writer directly: imageio's registry and Pillow's plugins cost ~30 ms a run.
+    script = textwrap.dedent(
+        f"""
+        import sys
+        import numpy as np
+        from gpm_fields.viz import animation, render
+        frames = [np.full((36, 64, 3), 40 * i, np.uint8) for i in range(4)]
+        path = animation.write_movie({str(tmp_path)!r}, frames, render.RenderOptions(movie="mp4", fps=5))
+        print(path.name, "imageio" in sys.modules)
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.split() == ["front.mp4", "False"]
+    import imageio.v3 as iio
+
+    video = iio.imread(tmp_path / "front.mp4", index=None)
+    assert video.shape == (4, 36, 64, 3)
+    assert np.abs(video[:, 18, 32, 0].astype(int) - [0, 40, 80, 120]).max() <= 3

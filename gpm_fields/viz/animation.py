@@ -104,27 +104,14 @@ class MovieSink:
     def append(self, image: np.ndarray) -> None:
         if self.path is None:
             return
-        if self._writer is None:
-            if self._mp4:
-                import imageio.v2 as iio
-
-                self._writer = iio.get_writer(
-                    self.path,
-                    format="FFMPEG",
-                    mode="I",
-                    fps=self._fps,
-                    codec="libx264",
-                    quality=None,  # the rate factor is in MOVIE_X264
-                    pixelformat="yuv420p",
-                    macro_block_size=1,
-                    ffmpeg_log_level="error",
-                    output_params=list(MOVIE_X264),
-                )
-            else:
-                self._writer = GifWriter(self.path, 1000.0 / self._fps)
         if self._mp4:
-            self._writer.append_data(_even(image))
+            image = np.ascontiguousarray(_even(image))
+            if self._writer is None:
+                self._writer = _mp4_writer(self.path, image.shape, self._fps)
+            self._writer.send(image)
         else:
+            if self._writer is None:
+                self._writer = GifWriter(self.path, 1000.0 / self._fps)
             self._writer.append(image)
         self._frames += 1
 
@@ -133,6 +120,31 @@ class MovieSink:
             self._writer.close()
             self._writer = None
         return self.path if self.path is not None and self._frames else None
+
+
+def _mp4_writer(path: Path, shape: tuple[int, ...], fps: int):
+    """imageio-ffmpeg's frame writer (a generator, primed) piping (h, w, 3|4) uint8 frames to an
+    ffmpeg process encoding ``path`` with libx264 (:data:`MOVIE_X264`), yuv420p, ``fps``
+    frames per second. Called directly, not through ``imageio.v2.get_writer``: that imports
+    imageio's plugin registry and Pillow's image plugins (~30 ms of the run's CPU) to reach
+    this same writer with the same arguments."""
+    import imageio_ffmpeg
+
+    height, width, channels = shape
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        (width, height),
+        pix_fmt_in={3: "rgb24", 4: "rgba"}[channels],
+        pix_fmt_out="yuv420p",
+        fps=fps,
+        quality=None,  # the rate factor is in MOVIE_X264
+        codec="libx264",
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+        output_params=list(MOVIE_X264),
+    )
+    writer.send(None)  # starts ffmpeg
+    return writer
 
 
 def write_movie(folder: Path, frames, options: RenderOptions) -> Path | None:
