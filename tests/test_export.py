@@ -536,3 +536,21 @@ def test_load_errors_name_the_path(tmp_path):
 def test_results_docstring_example_runs():
     failures, attempted = doctest.testmod(gpm_fields.io.results, raise_on_error=False)
     assert attempted > 0 and failures == 0
+
+
+@given(st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=40))
+def test_xml_attribute_quotes_as_the_standard_library_does(value):
+    from xml.sax.saxutils import quoteattr
+
+    from gpm_fields.io.common import xml_attribute
+
+    assert xml_attribute(value) == quoteattr(value)
+
+
+def test_xml_attribute_cases():
+    from gpm_fields.io.common import xml_attribute
+
+    assert xml_attribute("a<b>&c") == '"a&lt;b&gt;&amp;c"'
+    assert xml_attribute('say "hi"') == "'say \"hi\"'"
+    assert xml_attribute('it\'s "x"') == '"it\'s &quot;x&quot;"'
+    assert xml_attribute("two\nlines\t") == '"two&#10;lines&#9;"'

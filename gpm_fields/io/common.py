@@ -290,6 +290,22 @@ def format_float(value: float) -> str:
     return repr(float(value))
 
 
+_XML_ESCAPES = {"&": "&amp;", "<": "&lt;", ">": "&gt;", "\n": "&#10;", "\r": "&#13;", "\t": "&#9;"}
+
+
+def xml_attribute(value: str) -> str:
+    """``value`` as a quoted XML attribute value, as ``xml.sax.saxutils.quoteattr`` writes
+    it: &, <, > and the line breaks and tabs escaped, in double quotes unless it holds a
+    double quote and no single one. Here because importing ``xml.sax.saxutils`` imports
+    ``urllib.request`` (with ``http.client``, ``ssl`` and ``email``): ~20–60 ms of every run."""
+    text = "".join(_XML_ESCAPES.get(char, char) for char in value)
+    if '"' not in text:
+        return f'"{text}"'
+    if "'" not in text:
+        return f"'{text}'"
+    return '"' + text.replace('"', "&quot;") + '"'
+
+
 @contextlib.contextmanager
 def writing(what: str, path: Path) -> Iterator[None]:
     """Turn an OSError while writing ``path`` into a WriteError that says what failed."""

@@ -15,7 +15,6 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
@@ -35,6 +34,7 @@ from .common import (
     step_names,
     time_arrays_for_output,
     writing,
+    xml_attribute,
 )
 from .formats import Format, register_format
 from .guard import guarded_write
@@ -142,7 +142,7 @@ def estimate(size: SeriesSize) -> int:
 def collection_xml(times: np.ndarray, files: list[Path]) -> str:
     """The .pvd text: one DataSet per step, file paths as given (relative)."""
     datasets = "".join(
-        f'    <DataSet timestep="{format_float(time)}" group="" part="0" file={quoteattr(path.as_posix())}/>\n'
+        f'    <DataSet timestep="{format_float(time)}" group="" part="0" file={xml_attribute(path.as_posix())}/>\n'
         for time, path in zip(times, files)
     )
     return (

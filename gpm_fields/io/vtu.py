@@ -35,11 +35,10 @@ import zlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .common import SeriesSpec, format_float
+from .common import SeriesSpec, format_float, xml_attribute
 
 #: Bytes of array data per compressed block: VTK's own writer default, which
 #: every VTK and ParaView version reads.
@@ -119,7 +118,7 @@ class _Encoded:
 def _data_array(array: np.ndarray, name: str, compression: str, level: int, extra: str = "") -> _Encoded:
     components = 1 if array.ndim == 1 else array.shape[1]
     element = (
-        f'<DataArray type="{vtk_type_name(array)}" Name={quoteattr(name)} '
+        f'<DataArray type="{vtk_type_name(array)}" Name={xml_attribute(name)} '
         f'NumberOfComponents="{components}" format="appended" offset="{{offset}}"{extra}/>'
     )
     return _Encoded(element, encode_appended(array, compression, level))
@@ -133,12 +132,13 @@ def _string_array(name: str, values: list[str]) -> str:
         codes.extend(np.frombuffer(value.encode("utf-8"), dtype=np.int8).tolist())
         codes.append(0)
     text = " ".join(map(str, codes))
-    return f'<Array type="String" Name={quoteattr(name)} NumberOfTuples="{len(values)}" format="ascii">{text}</Array>'
+    attribute = xml_attribute(name)
+    return f'<Array type="String" Name={attribute} NumberOfTuples="{len(values)}" format="ascii">{text}</Array>'
 
 
 def _float64_array(name: str, value: float) -> str:
     return (
-        f'<DataArray type="Float64" Name={quoteattr(name)} NumberOfTuples="1" '
+        f'<DataArray type="Float64" Name={xml_attribute(name)} NumberOfTuples="1" '
         f'format="ascii">{format_float(value)}</DataArray>'
     )
 
@@ -249,7 +249,7 @@ class VtuSeriesWriter:
 
     def _units_attribute(self, name: str) -> str:
         unit = self.spec.units.get(name)
-        return "" if unit is None else f" units={quoteattr(unit)}"
+        return "" if unit is None else f" units={xml_attribute(unit)}"
 
     def _compressor_attribute(self) -> str:
         name = COMPRESSOR_NAMES.get(self.spec.compression)

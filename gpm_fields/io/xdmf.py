@@ -30,7 +30,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
@@ -55,6 +54,7 @@ from .common import (
     step_names,
     time_arrays_for_output,
     writing,
+    xml_attribute,
 )
 from .formats import Format, register_format
 from .guard import WriteGuard, guarded_write
@@ -226,7 +226,7 @@ def _attribute(name: str, values: ArrayLayout | np.ndarray, h5_path: str) -> str
         "Scalar" if len(values.shape) == 1 or values.shape[1] == 1 else ("Vector" if values.shape[1] == 3 else "Matrix")
     )
     return (
-        f'<Attribute Name={quoteattr(name)} AttributeType="{kind}" Center="Node">'
+        f'<Attribute Name={xml_attribute(name)} AttributeType="{kind}" Center="Node">'
         f"{_data_item(values, h5_path)}</Attribute>"
     )
 
@@ -256,7 +256,7 @@ def xdmf_text(spec: SeriesSpec, groups: list[str], layouts: list[dict[str, Array
     # Units also in the XML, for readers that never open the HDF5 attributes;
     # at Domain level, where XDMF readers skip what they do not use.
     information = "".join(
-        f"    <Information Name={quoteattr('units:' + name)} Value={quoteattr(unit)}/>\n"
+        f"    <Information Name={xml_attribute('units:' + name)} Value={xml_attribute(unit)}/>\n"
         for name, unit in spec.units.items()
     )
     return (
