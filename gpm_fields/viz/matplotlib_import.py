@@ -3,9 +3,10 @@
 As matplotlib's modules are imported, every ``Artist`` subclass gets a ``set`` method whose
 docstring lists the class's properties, each found by inspecting its setters and their
 docstrings (``matplotlib.artist.kwdoc``), and the docstrings that interpolate
-``%(Line2D:kwdoc)s`` and the like get the same lists. That is 0.2–0.3 s of the ~1.4 s of CPU
-the command spends importing pyvista (whose plotting layer imports matplotlib's pyplot) and
-VTK (five fresh processes each way, load 4), for text that only ``help()`` shows. The command
+``%(Line2D:kwdoc)s`` and the like get the same lists. That was 0.2–0.3 s of the ~1.4 s of CPU
+the command then spent importing pyvista's plotting layer (with matplotlib's pyplot) and VTK
+(five fresh processes each way, load 4), for text that only ``help()`` shows; the frames now
+import matplotlib's colour maps and the plots its figures, both without the lists. The command
 line imports matplotlib without it (:func:`property_docs_skipped`); a library caller's
 matplotlib is left alone.
 """

@@ -199,19 +199,16 @@ class FrameRenderer:
         self.extent = options.plate_extent * radius
         self.framing = Framing(derived, self.thickness, self.times, options, self.extent, caption)
         self._lift = _LINE_LIFT * radius
-        self.projectile = projectile_surfaces(
-            mesh,
-            {
-                "arrival_time": np.asarray(arrival_time, dtype=float),
-                "peak_pressure": np.asarray(peak_pressure, dtype=float),
-            },
-            n_around=max(16, options.resolution),
-        )
+        fields = {
+            "arrival_time": np.asarray(arrival_time, dtype=float),
+            "peak_pressure": np.asarray(peak_pressure, dtype=float),
+        }
+        self.projectile = projectile_surfaces(mesh, fields, n_around=max(16, options.resolution))
         self.window, self.renderer = vtk_scene.open_window(options.width, options.height, BACKGROUND)
         # The actors are made once; a frame only swaps their data: a clip of the
         # projectile at the front, the new front, the plate's position, the label.
         # Empty parts keep the arrays' names, so the mapper colouring by them stays valid.
-        self._empty = empty_polydata(("arrival_time", "peak_pressure"))
+        self._empty = empty_polydata(fields)
         self._reached, self._ahead = vtkPolyData(), vtkPolyData()
         self._reached.DeepCopy(self.projectile)
         self._outline = vtkPolyData()

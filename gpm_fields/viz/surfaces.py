@@ -55,17 +55,24 @@ def axisymmetric_shell(points_xr, lines, n_around, phi_range=(math.pi, 2.0 * mat
     return points, quads, np.repeat(nodes, n_around)
 
 
+def _vtk_points(points):
+    """A ``vtkPoints`` holding a copy of the points (N, 3) mm."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkPoints
+
+    vtk_points = vtkPoints()
+    vtk_points.SetData(numpy_to_vtk(np.asarray(points, dtype=float).reshape(-1, 3), deep=True))
+    return vtk_points
+
+
 def vtk_polydata(points, polys=None, lines=None):
     """A ``vtkPolyData`` of points (N, 3) mm and flat VTK cell arrays ``polys``/``lines``
     ([n, i0, …, n, j0, …]); the points are copied."""
-    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
-    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.util.numpy_support import numpy_to_vtkIdTypeArray
     from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
 
     data = vtkPolyData()
-    vtk_points = vtkPoints()
-    vtk_points.SetData(numpy_to_vtk(np.asarray(points, dtype=float).reshape(-1, 3), deep=True))
-    data.SetPoints(vtk_points)
+    data.SetPoints(_vtk_points(points))
     for flat, setter in ((polys, data.SetPolys), (lines, data.SetLines)):
         if flat is not None:
             cells = vtkCellArray()
@@ -113,14 +120,11 @@ def merged_polydata(parts):
 
 def _tetrahedra_grid(points, cells, arrays):
     """A ``vtkUnstructuredGrid`` of tetrahedra (M, 4) over points (N, 3) mm, with point arrays."""
-    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
-    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.util.numpy_support import numpy_to_vtkIdTypeArray
     from vtkmodules.vtkCommonDataModel import VTK_TETRA, vtkCellArray, vtkUnstructuredGrid
 
     grid = vtkUnstructuredGrid()
-    vtk_points = vtkPoints()
-    vtk_points.SetData(numpy_to_vtk(np.asarray(points, dtype=float), deep=True))
-    grid.SetPoints(vtk_points)
+    grid.SetPoints(_vtk_points(points))
     cell_array = vtkCellArray()
     cell_array.ImportLegacyFormat(numpy_to_vtkIdTypeArray(_faces_array(cells), deep=True))
     grid.SetCells(VTK_TETRA, cell_array)
